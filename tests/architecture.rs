@@ -141,6 +141,9 @@ fn architecture_md_lists_exactly_the_crates() {
     // Every crate the document names must exist.
     for piece in doc.split("`crates/").skip(1) {
         let name: String = piece.chars().take_while(|c| *c != '`' && *c != '/').collect();
+        if name.is_empty() {
+            continue; // "`crates/`" itself
+        }
         assert!(dirs.contains(&name), "ARCHITECTURE.md names crates/{name}, which does not exist");
     }
 }
