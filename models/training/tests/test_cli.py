@@ -1,0 +1,102 @@
+"""End to end: ``python -m simucap_train`` on a synthetic dataset in tiny mode: trains, exports,
+writes the manifest and golden vectors; ONNX Runtime reproduces the golden vectors from their raw
+sensor frames; training is reproducible; bad input is a clear error; DDP via torchrun runs."""
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+from safetensors.numpy import load_file
+
+import synth
+from simucap_train import layout as L
+from simucap_train.cli import main
+from simucap_train.runtime import OnnxPipeline
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    return synth.write_dataset(str(tmp_path_factory.mktemp("ds")))
+
+
+def run(args):
+    return main(args + ["--threads", "1"])
+
+
+def test_tiny_full_trains_exports_and_golden_matches_onnx(dataset, tmp_path):
+    out, gold = str(tmp_path / "models"), str(tmp_path / "golden")
+    assert run(["--data", dataset, "--out", out, "--config", "full", "--tiny", "--golden", gold, "--golden-frames", "320"]) == 0
+    d = os.path.join(out, "full_tiny")
+    with open(os.path.join(d, "manifest.json")) as f:
+        m = json.load(f)
+    assert m["config"] == "full" and m["tiny"] is True
+    assert m["evaluation_order"] == ["gfe", "vrn", "region_upper", "region_torso", "region_lower", "prn", "cfn", "ven"]
+    assert m["tsn"]["file"] == "tsn.onnx"
+    hist = m["training"]["nets"]["epochs"]
+    assert len(hist) == 2 and all(np.isfinite(e["val_loss"]) for e in hist)
+    assert hist[-1]["train_loss"] < hist[0]["train_loss"] * 1.5
+    assert m["training"]["tsn"]["trajectory"].startswith("kinematic proxy")
+    with open(os.path.join(gold, "golden.json")) as f:
+        g = json.load(f)
+    assert len(g["files"]) == 1  # one test sequence in the synthetic set
+    v = load_file(os.path.join(gold, g["files"][0]["file"]))
+    assert v["x"].shape == (320, 72)
+    # The normalisation from the raw frames reproduces the stored input.
+    np.testing.assert_allclose(L.normalize_imu(v["imu_ori"], v["imu_acc"]), v["x"], atol=1e-6)
+    pipe = OnnxPipeline(d)
+    pipe.start(v["init_pose"], v["init_vel"])
+    worst = 0.0
+    for t in range(320):
+        o = pipe.step(v["x"][t])
+        for k, val in o.items():
+            worst = max(worst, float(np.max(np.abs(val - v[k][t]))))
+    assert worst <= 1e-5, worst
+    from simucap_train.data import tsn_windows
+
+    win, valid = tsn_windows(v["tsn_feats"], m["tsn"]["window"])
+    e = max(float(np.max(np.abs(pipe.tsn_step(win[t], valid[t]) - v["root_vel"][t]))) for t in range(0, 320, 7))
+    assert e <= 1e-5, e
+
+
+def test_training_is_reproducible(dataset, tmp_path):
+    for k in ("a", "b"):
+        assert run(["--data", dataset, "--out", str(tmp_path / k), "--config", "old", "--tiny", "--seed", "3"]) == 0
+    wa = torch.load(str(tmp_path / "a" / "old_tiny" / "weights.pt"))["model"]
+    wb = torch.load(str(tmp_path / "b" / "old_tiny" / "weights.pt"))["model"]
+    assert wa.keys() == wb.keys()
+    for key in wa:
+        assert torch.equal(wa[key], wb[key]), key
+
+
+def test_bad_dataset_is_a_clear_error(tmp_path, capsys):
+    assert run(["--data", str(tmp_path), "--out", str(tmp_path / "m"), "--config", "old", "--tiny"]) == 2
+    assert "index.json: not found" in capsys.readouterr().err
+
+
+def test_tiny_on_performer_dataset_if_present(tmp_path):
+    root = os.environ.get("SIMUCAP_TINY_DATASET")
+    if not root:
+        pytest.skip("SIMUCAP_TINY_DATASET not set (cargo run -p simucap-dataset --example tiny -- DIR); skipping")
+    assert run(["--data", root, "--out", str(tmp_path), "--config", "kinematic", "--tiny"]) == 0
+
+
+@pytest.mark.skipif(shutil.which("torchrun") is None and not os.path.exists(os.path.join(os.path.dirname(sys.executable), "torchrun")),
+                    reason="torchrun not found")
+def test_torchrun_ddp_two_processes(dataset, tmp_path):
+    torchrun = shutil.which("torchrun") or os.path.join(os.path.dirname(sys.executable), "torchrun")
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=ROOT)
+    r = subprocess.run(
+        [torchrun, "--standalone", "--nproc_per_node", "2", "-m", "simucap_train", "--data", dataset,
+         "--out", str(tmp_path), "--config", "old", "--tiny", "--threads", "1"],
+        capture_output=True, text=True, timeout=300, env=env, cwd=ROOT,
+    )
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
+    assert "2 process(es)" in r.stdout
+    with open(tmp_path / "old_tiny" / "manifest.json") as f:
+        assert json.load(f)["training"]["world_size"] == 2
