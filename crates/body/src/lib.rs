@@ -20,5 +20,11 @@ pub use glam::{Quat, Vec3};
 mod build;
 mod inertia;
 mod skeleton;
-pub use build::default_sensor_sites;
+pub use build::{
+    default_sensor_sites, BodyError, FootContacts, Measurements, Proportions, FOOT_LENGTH_RATIO,
+    HAND_FOREARM_RATIO, HEEL_FRACTION, PROPORTIONS,
+};
+pub use inertia::{
+    DeLevaSegment, DeLevaTable, Sex, DE_LEVA_FEMALE, DE_LEVA_MALE, LEAF_MASS, LEAF_RADIUS,
+};
 pub use skeleton::*;

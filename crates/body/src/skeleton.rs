@@ -1,4 +1,4 @@
-use glam::{Quat, Vec3};
+use glam::{Mat3, Quat, Vec3};
 
 /// Number of joints in the skeleton.
 pub const NUM_JOINTS: usize = 24;
@@ -84,7 +84,10 @@ impl Joint {
 
     /// Joint by name (exact SMPL name).
     pub fn from_name(name: &str) -> Option<Joint> {
-        JOINT_NAMES.iter().position(|n| *n == name).map(|i| Joint::ALL[i])
+        JOINT_NAMES
+            .iter()
+            .position(|n| *n == name)
+            .map(|i| Joint::ALL[i])
     }
 }
 
@@ -215,9 +218,13 @@ pub struct Segment {
     pub mass: f32,
     /// Centre of mass in the joint's frame, metres.
     pub com: Vec3,
-    /// Principal moments of inertia about the centre of mass, in the joint's frame axes
-    /// (x, y, z), kg·m². The segments are modelled with inertia axes aligned to the rest-pose frame.
-    pub inertia: Vec3,
+    /// Inertia tensor about the centre of mass, expressed in the joint's frame, kg·m²: a full
+    /// symmetric 3×3 matrix (`glam::Mat3`, column-major; `inertia.col(i)[k] == inertia.col(k)[i]`).
+    /// Its principal axes are the segment's longitudinal axis (joint → distal end at rest) and the
+    /// two anatomical axes perpendicular to it (see `inertia.rs` for the construction from de Leva's
+    /// radii of gyration). Positive definite for every segment (leaf segments carry a small
+    /// regularising mass, see `inertia.rs`).
+    pub inertia: Mat3,
 }
 
 /// One person's body: skeleton offsets, inertial parameters and sensor sites.
@@ -227,6 +234,10 @@ pub struct Body {
     pub height: f32,
     /// Total mass, kg.
     pub mass: f32,
+    /// de Leva column used for the inertial parameters.
+    pub sex: crate::Sex,
+    /// Foot length (heel → toe tip), m; see [`Body::foot_contact_points`].
+    pub foot_length: f32,
     /// Rest offset of each joint from its parent, in the parent's frame (= world axes in the rest
     /// pose), metres. `offsets[0]` is the root joint's rest position with the feet on the floor
     /// (y = 0).
@@ -249,7 +260,10 @@ pub struct Pose {
 impl Pose {
     /// The rest pose (all rotations identity) with the root at `root`.
     pub fn rest(root: Vec3) -> Self {
-        Pose { local: [Quat::IDENTITY; NUM_JOINTS], root }
+        Pose {
+            local: [Quat::IDENTITY; NUM_JOINTS],
+            root,
+        }
     }
 }
 
@@ -274,7 +288,10 @@ pub fn forward_kinematics(body: &Body, pose: &Pose) -> GlobalPose {
         rotations[j] = rotations[p] * pose.local[j];
         positions[j] = positions[p] + rotations[p] * body.offsets[j];
     }
-    GlobalPose { rotations, positions }
+    GlobalPose {
+        rotations,
+        positions,
+    }
 }
 
 impl GlobalPose {
