@@ -23,11 +23,23 @@ if [ ! -x .venv/bin/python ]; then
     "$PY" -m venv .venv
 fi
 stamp=.venv/.requirements.sha
-want=$(sha256sum scripts/requirements.txt | cut -d' ' -f1)
+want=$(cat scripts/requirements.txt models/training/requirements.txt | sha256sum | cut -d' ' -f1)
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
     echo "setup: installing Python requirements into .venv"
     .venv/bin/pip install -q --disable-pip-version-check -r scripts/requirements.txt
+    # PyPI's torch pulls in triton (1 GB) for GPUs; the CPU never uses it.
+    .venv/bin/pip uninstall -q -y triton >/dev/null 2>&1 || true
     echo "$want" > "$stamp"
+fi
+
+# The Khronos glTF-Validator (pure JavaScript) gates the glTF export tests.
+if [ ! -d crates/export/tests/node_modules/gltf-validator ]; then
+    if command -v npm >/dev/null 2>&1; then
+        echo "setup: installing gltf-validator (npm ci)"
+        (cd crates/export/tests && npm ci --no-audit --no-fund --silent)
+    else
+        echo "setup: npm not found; glTF validation tests will skip (install Node.js 20)" >&2
+    fi
 fi
 
 if ! command -v cargo >/dev/null 2>&1; then
