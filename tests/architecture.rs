@@ -18,6 +18,7 @@ const LAYERS: &[(&str, u8)] = &[
     ("simucap-imusim", 1),
     ("simucap-performer", 1),
     ("simucap-dynamics", 1),
+    ("simucap-calibration", 1),
     // 2: built on layer 1.
     ("simucap-physics", 2),
     ("simucap-dataset", 2),
@@ -32,7 +33,15 @@ const LAYERS: &[(&str, u8)] = &[
 ];
 
 /// Crates that must stay free of IO, UI and network dependencies.
-const CORE: &[&str] = &["simucap-wire", "simucap-body", "simucap-dynamics", "simucap-physics", "simucap-imusim"];
+const CORE: &[&str] = &[
+    "simucap-wire",
+    "simucap-body",
+    "simucap-dynamics",
+    "simucap-physics",
+    "simucap-imusim",
+    "simucap-calibration",
+    "simucap-performer",
+];
 const IO_UI_NET: &[&str] = &[
     "ort", "egui", "eframe", "egui_kittest", "serialport", "hidapi", "tokio", "reqwest", "nix", "rustix",
     "indicatif",
