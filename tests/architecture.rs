@@ -43,7 +43,16 @@ const CORE: &[&str] = &[
     "simucap-performer",
 ];
 const IO_UI_NET: &[&str] = &[
-    "ort", "egui", "eframe", "egui_kittest", "serialport", "hidapi", "tokio", "reqwest", "nix", "rustix",
+    "ort",
+    "egui",
+    "eframe",
+    "egui_kittest",
+    "serialport",
+    "hidapi",
+    "tokio",
+    "reqwest",
+    "nix",
+    "rustix",
     "indicatif",
 ];
 const UI: &[&str] = &["egui", "eframe", "egui_kittest", "egui_glow", "winit"];
@@ -52,11 +61,21 @@ const UI_ALLOWED: &[&str] = &["simucap-viewer", "simucap-cli", "simucap"];
 fn metadata() -> serde_json::Value {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let out = Command::new(cargo)
-        .args(["metadata", "--format-version", "1", "--no-deps", "--offline"])
+        .args([
+            "metadata",
+            "--format-version",
+            "1",
+            "--no-deps",
+            "--offline",
+        ])
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .expect("run cargo metadata");
-    assert!(out.status.success(), "cargo metadata failed: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "cargo metadata failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).expect("parse cargo metadata")
 }
 
@@ -90,14 +109,18 @@ fn layer(name: &str) -> Option<u8> {
 fn every_crate_has_a_layer_and_no_crate_depends_upwards() {
     let pkgs = packages();
     for (name, deps) in &pkgs {
-        let l = layer(name).unwrap_or_else(|| panic!("{name} has no layer in tests/architecture.rs"));
+        let l =
+            layer(name).unwrap_or_else(|| panic!("{name} has no layer in tests/architecture.rs"));
         for (dep, kind) in deps {
             if kind == "dev" {
                 continue; // tests may use anything below the binary
             }
             if let Some(dl) = layer(dep) {
                 if pkgs.contains_key(dep) {
-                    assert!(dl <= l, "{name} (layer {l}) depends on {dep} (layer {dl}): upwards");
+                    assert!(
+                        dl <= l,
+                        "{name} (layer {l}) depends on {dep} (layer {dl}): upwards"
+                    );
                     assert!(l > 0, "{name} is a ground crate but depends on {dep}");
                 }
             }
@@ -109,12 +132,17 @@ fn every_crate_has_a_layer_and_no_crate_depends_upwards() {
 fn core_crates_have_no_io_ui_or_network_dependencies() {
     let pkgs = packages();
     for core in CORE {
-        let Some(deps) = pkgs.get(*core) else { continue };
+        let Some(deps) = pkgs.get(*core) else {
+            continue;
+        };
         for (dep, kind) in deps {
             if kind == "dev" {
                 continue;
             }
-            assert!(!IO_UI_NET.contains(&dep.as_str()), "core crate {core} depends on {dep}");
+            assert!(
+                !IO_UI_NET.contains(&dep.as_str()),
+                "core crate {core} depends on {dep}"
+            );
         }
     }
 }
@@ -127,7 +155,10 @@ fn only_the_viewer_and_binary_use_ui_crates() {
         }
         for (dep, kind) in deps {
             if kind != "dev" {
-                assert!(!UI.contains(&dep.as_str()), "{name} depends on UI crate {dep}");
+                assert!(
+                    !UI.contains(&dep.as_str()),
+                    "{name} depends on UI crate {dep}"
+                );
             }
         }
     }
@@ -145,14 +176,23 @@ fn architecture_md_lists_exactly_the_crates() {
         .collect();
     dirs.sort();
     for d in &dirs {
-        assert!(doc.contains(&format!("`crates/{d}`")), "ARCHITECTURE.md does not describe crates/{d}");
+        assert!(
+            doc.contains(&format!("`crates/{d}`")),
+            "ARCHITECTURE.md does not describe crates/{d}"
+        );
     }
     // Every crate the document names must exist.
     for piece in doc.split("`crates/").skip(1) {
-        let name: String = piece.chars().take_while(|c| *c != '`' && *c != '/').collect();
+        let name: String = piece
+            .chars()
+            .take_while(|c| *c != '`' && *c != '/')
+            .collect();
         if name.is_empty() {
             continue; // "`crates/`" itself
         }
-        assert!(dirs.contains(&name), "ARCHITECTURE.md names crates/{name}, which does not exist");
+        assert!(
+            dirs.contains(&name),
+            "ARCHITECTURE.md names crates/{name}, which does not exist"
+        );
     }
 }

@@ -3,25 +3,90 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+pub mod cmd;
+pub mod sim_performer;
+pub mod util;
+
 #[derive(Parser, Debug)]
-#[command(name = "simucap", version, about = "Full-body motion capture from six wearable IMUs")]
+#[command(
+    name = "simucap",
+    version,
+    about = "Full-body motion capture from six wearable IMUs"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
 }
 
 #[derive(Subcommand, Debug)]
-enum Command {}
+enum Command {
+    /// List serial ports and HID devices.
+    Devices(cmd::devices::Args),
+    /// Stream a simulated device to a serial port, a new pty, or UDP.
+    Simulate(cmd::simulate::Args),
+    /// Decode a live stream (or a recording) and print statistics.
+    Sniff(cmd::sniff::Args),
+    /// Record a device's stream to a file.
+    Record(cmd::record::Args),
+    /// Replay a recording and print statistics.
+    Replay(cmd::replay::Args),
+    /// Build or inspect the training dataset (`dataset build`, `dataset stats`).
+    Dataset(cmd::dataset::Args),
+    /// Time a pipeline stage per call (`bench --stage dynamics`): median and p99.
+    Bench(cmd::bench::Args),
+}
 
 /// Entry point used by the `simucap` binary.
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {};
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return clap_error(e),
+    };
+    let result: anyhow::Result<()> = match cli.command {
+        Command::Devices(a) => cmd::devices::run(a),
+        Command::Simulate(a) => cmd::simulate::run(a),
+        Command::Sniff(a) => cmd::sniff::run(a),
+        Command::Record(a) => cmd::record::run(a),
+        Command::Replay(a) => cmd::replay::run(a),
+        Command::Dataset(a) => cmd::dataset::run(a),
+        Command::Bench(a) => cmd::bench::run(a),
+    };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
+        }
+    }
+}
+
+/// Help and version go to stdout with success; a usage error is one line on stderr (clap's first
+/// line, which names the flag and the problem) and exit code 2.
+fn clap_error(e: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    match e.kind() {
+        ErrorKind::DisplayHelp
+        | ErrorKind::DisplayVersion
+        | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            let _ = e.print();
+            if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                ExitCode::from(2)
+            } else {
+                ExitCode::SUCCESS
+            }
+        }
+        _ => {
+            let text = e.render().to_string();
+            let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
+            let mut first = lines.next().unwrap_or("error: bad arguments").to_string();
+            // "the following required arguments were not provided:" continues on the next line.
+            if first.ends_with(':') {
+                if let Some(next) = lines.next() {
+                    first = format!("{first} {next}");
+                }
+            }
+            eprintln!("{first} (see --help)");
+            ExitCode::from(2)
         }
     }
 }

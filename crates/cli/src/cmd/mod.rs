@@ -1,0 +1,9 @@
+//! One module per subcommand. Each exposes `Args` (clap) and `run(Args) -> anyhow::Result<()>`;
+//! adding a command is one file here, one `pub mod` line and one variant + dispatch line in `lib.rs`.
+pub mod bench;
+pub mod dataset;
+pub mod devices;
+pub mod record;
+pub mod replay;
+pub mod simulate;
+pub mod sniff;
