@@ -1,5 +1,6 @@
-//! BVH round trip through our own importer (`simucap_motion::bvh::parse`, the generic BVH reader:
-//! `simucap_motion::import` does not know our own skeleton, see the crate report).
+//! BVH round trip through our own importer: the generic BVH reader (`simucap_motion::bvh::parse`)
+//! for exact rotations, and the user's path (`simucap_motion::import` + `retarget`, which recognises
+//! our own skeleton as `SkeletonKind::Simucap24`).
 #![allow(clippy::unwrap_used)] // tests may unwrap
 
 mod common;
@@ -171,4 +172,40 @@ fn format_from_path() {
     let mut b = Vec::new();
     Format::Glb.write(&take, &mut b).unwrap();
     assert_eq!(b, simucap_export::to_glb(&take).unwrap());
+}
+
+/// The full import path a user takes: `simucap_motion::import` recognises our own skeleton, and
+/// retargeting it onto the same body gives back the joint positions.
+#[test]
+fn import_and_retarget_of_our_own_bvh_reproduces_the_take() {
+    let take = sine_take(2.0, 60.0);
+    let dir = out_dir();
+    let path = dir.join("own_skeleton_roundtrip.bvh");
+    std::fs::write(&path, to_bvh(&take).unwrap()).unwrap();
+    let clip = simucap_motion::import(&path).unwrap();
+    assert_eq!(clip.kind, simucap_motion::SkeletonKind::Simucap24);
+    let back = simucap_motion::retarget(&clip, &take.body, take.fps).unwrap();
+    assert_eq!(back.poses.len(), take.poses.len());
+    let mut max_pos = 0f32;
+    let mut sum_pos = 0f32;
+    let mut count = 0;
+    for (a, b) in take.poses.iter().zip(&back.poses) {
+        let ga = forward_kinematics(&take.body, a);
+        let gb = forward_kinematics(&take.body, b);
+        // Retargeting places the clip on the floor: compare root-relative positions.
+        for j in 0..NUM_JOINTS {
+            let d = ((ga.positions[j] - ga.positions[0]) - (gb.positions[j] - gb.positions[0]))
+                .length();
+            max_pos = max_pos.max(d);
+            sum_pos += d;
+            count += 1;
+        }
+    }
+    let mean = sum_pos / count as f32;
+    println!(
+        "own-skeleton import + retarget: joint positions mean {mean:.2e} m, max {max_pos:.2e} m"
+    );
+    // Retargeting re-derives every bone direction from joint positions (f32), so agreement is at
+    // float precision over a 1.75 m body; 1 mm max leaves room for the f32 FK chain.
+    assert!(max_pos < 1e-3, "max {max_pos} m");
 }

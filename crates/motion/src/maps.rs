@@ -289,6 +289,34 @@ const DEEPMIMIC15: [JointMap; NUM_JOINTS] = [
     NONE,
 ];
 
+/// Our own 24-joint skeleton (BVH written by `simucap-export`): every joint maps to itself.
+const SIMUCAP24: [JointMap; NUM_JOINTS] = [
+    j("pelvis", "pelvis"),
+    j("L_hip", "L_hip"),
+    j("R_hip", "R_hip"),
+    j("spine1", "spine1"),
+    j("L_knee", "L_knee"),
+    j("R_knee", "R_knee"),
+    j("spine2", "spine2"),
+    j("L_ankle", "L_ankle"),
+    j("R_ankle", "R_ankle"),
+    j("spine3", "spine3"),
+    j("L_foot", "L_foot"),
+    j("R_foot", "R_foot"),
+    j("neck", "neck"),
+    j("L_collar", "L_collar"),
+    j("R_collar", "R_collar"),
+    j("head", "head"),
+    j("L_shoulder", "L_shoulder"),
+    j("R_shoulder", "R_shoulder"),
+    j("L_elbow", "L_elbow"),
+    j("R_elbow", "R_elbow"),
+    j("L_wrist", "L_wrist"),
+    j("R_wrist", "R_wrist"),
+    j("L_hand", "L_hand"),
+    j("R_hand", "R_hand"),
+];
+
 /// Axes, units, reference and map of a skeleton kind.
 pub(crate) fn info(kind: SkeletonKind) -> KindInfo {
     use SkeletonKind as K;
@@ -336,6 +364,13 @@ pub(crate) fn info(kind: SkeletonKind) -> KindInfo {
             reference: Reference::FirstFrame,
             map: ICLONE,
         },
+        // Our own files: metres, y-up, facing +z, T-pose rest.
+        K::Simucap24 => KindInfo {
+            axes: id,
+            scale: 1.0,
+            reference: Reference::Rest,
+            map: SIMUCAP24,
+        },
         // DeepMimic's humanoid faces +x with its right side on +z: a -90° turn about y.
         K::DeepMimic15 => KindInfo {
             axes: Quat::from_rotation_y(-std::f32::consts::FRAC_PI_2),
@@ -349,7 +384,9 @@ pub(crate) fn info(kind: SkeletonKind) -> KindInfo {
 /// Recognise a BVH skeleton by its joint names.
 pub(crate) fn detect_bvh(s: &SourceSkeleton) -> Option<SkeletonKind> {
     let has = |n: &str| s.find(n).is_some();
-    if has("CC_Base_Hip") || has("CC_Base_Pelvis") {
+    if has("pelvis") && has("L_hip") && has("spine3") && has("R_hand") {
+        Some(SkeletonKind::Simucap24)
+    } else if has("CC_Base_Hip") || has("CC_Base_Pelvis") {
         Some(SkeletonKind::IClone)
     } else if has("UpperLeg_L") && has("Toes_L") {
         Some(SkeletonKind::Bandai22)

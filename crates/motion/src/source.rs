@@ -32,6 +32,8 @@ pub enum SkeletonKind {
     CmuLi38,
     /// DeepMimic's 15-link humanoid.
     DeepMimic15,
+    /// simucap's own 24-joint skeleton (SMPL names), as written by `simucap-export`.
+    Simucap24,
 }
 
 /// A source skeleton: names, parents (`parents[j] < j`), rest offsets in the parent's frame (m).
