@@ -10,7 +10,7 @@ use glam::{Quat, Vec3};
 use simucap_body::{Body, Joint, Pose};
 use simucap_dynamics::{compute_all_terms, Data, Model};
 use simucap_physics::reference::{frames_from_poses, ContactLabels};
-use simucap_physics::{KinematicFrame, PhysicsConfig, PhysicsOptimiser};
+use simucap_physics::{KinematicFrame, PhysicsConfig, PhysicsOptimiser, QpSolver};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
@@ -42,14 +42,19 @@ fn load(body: &Body) -> (String, Vec<Pose>, f32) {
     ("synthetic".into(), synthetic(body, 600), 60.0)
 }
 
-fn bench(c: &mut Criterion) {
+/// Diagnostic timers and the criterion measurement of one step with `solver` tried first.
+fn bench_solver(
+    c: &mut Criterion,
+    name: &str,
+    poses: &[Pose],
+    frames: &[KinematicFrame],
+    floor: f32,
+    solver: QpSolver,
+) {
     let body = Body::default();
-    let (name, poses, fps) = load(&body);
-    let floor = simucap_physics::reference::estimate_floor(&body, &poses);
-    let frames: Vec<KinematicFrame> =
-        frames_from_poses(&body, &poses, fps, floor, ContactLabels::default());
     let cfg = PhysicsConfig {
         floor_height: f64::from(floor),
+        qp_solver: solver,
         ..PhysicsConfig::default()
     };
     let mut opt = PhysicsOptimiser::new(&body, cfg).expect("optimiser");
@@ -80,8 +85,8 @@ fn bench(c: &mut Criterion) {
     let (im, i99) = stats(&mut iters);
     let (pm, p99) = stats(&mut prep_us);
     println!(
-        "physics step on {name} ({} frames x 3): step median {sm:.1} us, p99 {s99:.1} us; QP (Clarabel) median {qm:.1} us, \
-         p99 {q99:.1} us; dynamics + PD + condensation median {pm:.1} us, p99 {p99:.1} us; Clarabel iterations median {im}, p99 {i99}; health {:?}",
+        "physics step [{solver:?}] on {name} ({} frames x 3): step median {sm:.1} us, p99 {s99:.1} us; QP median {qm:.1} us, \
+         p99 {q99:.1} us; dynamics + PD + condensation median {pm:.1} us, p99 {p99:.1} us; QP iterations median {im}, p99 {i99}; health {:?}",
         frames.len() - 1,
         opt.health()
     );
@@ -89,7 +94,7 @@ fn bench(c: &mut Criterion) {
     if std::env::var_os("PHYSICS_BENCH_QUICK").is_some() {
         return;
     }
-    c.bench_function(&format!("physics step ({name})"), |b| {
+    c.bench_function(&format!("physics step [{solver:?}] ({name})"), |b| {
         let mut k = 1;
         restart(&mut opt);
         b.iter_custom(|n| {
@@ -107,6 +112,17 @@ fn bench(c: &mut Criterion) {
             total
         })
     });
+}
+
+fn bench(c: &mut Criterion) {
+    let body = Body::default();
+    let (name, poses, fps) = load(&body);
+    let floor = simucap_physics::reference::estimate_floor(&body, &poses);
+    let frames: Vec<KinematicFrame> =
+        frames_from_poses(&body, &poses, fps, floor, ContactLabels::default());
+    for solver in [QpSolver::Dense, QpSolver::Clarabel] {
+        bench_solver(c, &name, &poses, &frames, floor, solver);
+    }
 
     // The dynamics terms alone (CRBA + RNEA + kinematics), for the split.
     let model = Model::from_body(&body);

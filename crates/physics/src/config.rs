@@ -122,6 +122,10 @@ pub struct PhysicsConfig {
     /// Clarabel: iterative refinement of the KKT solves (off: ~40 % faster on the walking clip,
     /// same results within the tolerance).
     pub qp_refinement: bool,
+    /// QP solver tried first: the dense interior-point method (default) with Clarabel as the
+    /// fallback when it does not converge (counted in [`crate::Health::dense_fallbacks`]), or
+    /// Clarabel only.
+    pub qp_solver: crate::qp::QpSolver,
 }
 
 impl Default for PhysicsConfig {
@@ -147,6 +151,7 @@ impl Default for PhysicsConfig {
             qp_max_iter: 60,
             qp_tolerance: 1e-7,
             qp_refinement: false,
+            qp_solver: crate::qp::QpSolver::Dense,
         }
     }
 }

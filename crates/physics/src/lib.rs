@@ -11,7 +11,8 @@
 //!    relative quaternion, in the joint's frame, where `θ̇` lives). Positional, for every joint
 //!    position, in PIP's form `r_ref = r + v̂ dt` (v̂: the predicted joint velocity):
 //!    `r̈_des = kp v̂ dt − kd ṙ`. Gains default to PIP's (2400/60 angular, 3600/60 positional).
-//! 3. **QP** (eqs. 12–13), reduced as below, solved by Clarabel.
+//! 3. **QP** (eqs. 12–13), reduced as below, solved by a dense interior-point method
+//!    ([`ipm`]) with Clarabel as the reference and fallback.
 //! 4. **State update** (eqs. 14–15), semi-implicit Euler on the manifold:
 //!    `v ← v + q̈ dt`, `q ← q ⊕ v dt` (`simucap_dynamics::integrate`: SE(3) / S³ exponentials).
 //! 5. **Health** (MuJoCo-style): non-finite inputs are replaced and counted; a failed or unhealthy
@@ -79,19 +80,45 @@
 //! only numerically. The equation-of-motion residual of the recovered q̈ is checked every frame
 //! ([`StepOutput::eom_residual`]).
 //!
+//! # Solver choice
+//!
+//! [`PhysicsConfig::qp_solver`] (default [`QpSolver::Dense`]) picks the solver tried first. The
+//! dense solver ([`ipm`]) is a Mehrotra predictor–corrector with Nesterov–Todd scaling (CVXOPT's
+//! `coneqp` scheme) that solves the 42 × 42 normal equations `P + Aᵀ W⁻² A` by a dense Cholesky
+//! factorisation, with one step of iterative refinement per Newton solve, and handles the eight
+//! friction cones exactly (second-order cones, closed-form NT scaling and step lengths). It starts
+//! cold every frame (interior-point methods do not warm-start well). When it does not converge
+//! (iteration limit, stall, breakdown) the frame is solved again by Clarabel, counted in
+//! [`Health::dense_fallbacks`]. `optimiser::tests` compare the two solvers on every frame of the
+//! walking clip and on 40 random perturbed frames: objective within 1e-5 relative (measured worst:
+//! 4.2e-6 on the clip, 2.9e-8 on the random frames), constraint violation within 1e-5 scaled by
+//! `max(1, ‖b‖∞)` (measured worst 1.4e-6, random frames). On the clip the dense solver converges
+//! on 495 of 496 frames (median 10 iterations); the remaining frame falls back to Clarabel.
+//! `QpSolver::Clarabel` uses Clarabel only.
+//!
 //! # Cost of a step
 //!
-//! On the walking clip (`benches/physics.rs`), Clarabel's interior-point solve (about 11
-//! iterations) is roughly 3/4 of the step; the dynamics terms, the Jacobians, the 75 × 75 Cholesky
-//! factorisation and the condensation are the rest.
+//! `cargo bench -p simucap-physics --bench physics` runs the walking clip with both solvers in
+//! the same run (release, single thread, on the 2-core development machine under load from other
+//! jobs, so absolute times are inflated and noisy; compare within a run). Two runs (2026-12-17,
+//! load average 2–3): criterion median step 467 / 618 µs with the dense solver vs 1248 / 1311 µs
+//! with Clarabel only (2.7× / 2.1×); the step's own timers: QP median 253 / 299 µs (10
+//! iterations) vs 814 / 1015 µs (11 iterations), dynamics + PD + condensation 170–245 µs either
+//! way. Instruction counts (callgrind on the bench with
+//! `PHYSICS_BENCH_QUICK=1`, stable under load) per step: dense QP ≈ 1.8 M (of which its 42 × 42
+//! Cholesky factorisations ≈ 1.0 M), Clarabel ≈ 7.0 M, dynamics terms + Jacobians + 75 × 75
+//! Cholesky + condensation ≈ 1.6 M. The goal, 0.1 ms per step, is not reached: the QP and
+//! the condensation now cost about the same and both would have to shrink several-fold.
 //!
 //! # Allocation
 //!
-//! [`PhysicsOptimiser::new`] allocates (model, boxed workspace, Clarabel's solver with its KKT
-//! pattern and factorisation). [`PhysicsOptimiser::step`] writes into preallocated arrays and
-//! Clarabel's data in place (`update_P/q/A/b`, presolve off, structural zeros kept): our code
-//! allocates nothing per frame. Clarabel 0.11's `solve` makes one small allocation per call (its
-//! internal timer map, which cannot be switched off); `tests/allocation.rs` counts it.
+//! [`PhysicsOptimiser::new`] allocates (model, boxed workspace, the dense solver's boxed
+//! workspace, Clarabel's solver with its KKT pattern and factorisation). [`PhysicsOptimiser::step`]
+//! writes into preallocated arrays and Clarabel's data in place (`update_P/q/A/b`, presolve off,
+//! structural zeros kept): our code, the dense solver included, allocates nothing per frame.
+//! Clarabel 0.11's `solve` makes one small allocation per call (its internal timer map, which
+//! cannot be switched off), so only a frame that falls back to Clarabel allocates;
+//! `tests/allocation.rs` counts it.
 //!
 //! # Time
 //!
@@ -103,6 +130,7 @@
 mod config;
 mod contact;
 pub mod dense;
+pub mod ipm;
 mod optimiser;
 pub mod qp;
 pub mod reference;
@@ -112,7 +140,7 @@ pub use contact::{contact_points, ContactPoint, Foot};
 pub use optimiser::{
     ContactOutput, Health, KinematicFrame, PhysicsOptimiser, StepOutput, StepStatus,
 };
-pub use qp::{NP as NUM_CONTACT_POINTS, NP_FOOT as CONTACT_POINTS_PER_FOOT};
+pub use qp::{QpSolver, NP as NUM_CONTACT_POINTS, NP_FOOT as CONTACT_POINTS_PER_FOOT};
 
 /// Why the optimiser could not be built.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]

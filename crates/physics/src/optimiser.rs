@@ -115,6 +115,9 @@ pub struct Health {
     pub bad_inputs: u64,
     /// Input values clamped into range (speeds, contact probabilities).
     pub clamped_inputs: u64,
+    /// QP solves where the dense interior-point solver did not converge (or its solution failed the
+    /// q̈ health checks) and Clarabel solved the QP again.
+    pub dense_fallbacks: u64,
 }
 
 /// H, B columns, C_w, c_w as assembled (tests compare the reduction against them).
@@ -368,12 +371,13 @@ impl PhysicsOptimiser {
         let root = body.offsets[0].as_dvec3() + DVec3::Y * config.floor_height;
         let q = model.neutral(root);
         let sigma = (model.total_mass * model.gravity.length() / 4.0).max(1.0);
-        let qp = ContactQp::new(
+        let mut qp = ContactQp::new(
             config.mu,
             config.qp_max_iter,
             config.qp_tolerance,
             config.qp_refinement,
         )?;
+        qp.set_solver(config.qp_solver);
         let pose = Pose::rest(root.as_vec3());
         let reference = KinematicFrame::still(&pose);
         let out = StepOutput {
@@ -981,10 +985,34 @@ impl PhysicsOptimiser {
         let outcome = qp.solve();
         self.out.qp_time += t.elapsed();
         self.out.qp_iterations += outcome.iterations.max(1);
+        if outcome.fallback {
+            self.health.dense_fallbacks += 1;
+        }
         if !outcome.ok {
             return false;
         }
-        let x = qp.x();
+        if self.recover() {
+            return true;
+        }
+        // A dense solution whose recovered q̈ fails the checks: solve again with Clarabel (the
+        // reference) before giving up on this QP.
+        if !self.qp.last_was_dense() {
+            return false;
+        }
+        self.health.dense_fallbacks += 1;
+        let t = Instant::now();
+        let outcome = self.qp.solve_clarabel();
+        self.out.qp_time += t.elapsed();
+        self.out.qp_iterations += outcome.iterations.max(1);
+        outcome.ok && self.recover()
+    }
+
+    /// Recover q̈ (and the forces, the residual wrench) from the QP solution and check its health.
+    /// Returns whether a healthy q̈ is in `self.w.ddq`.
+    fn recover(&mut self) -> bool {
+        let cfg = self.cfg;
+        let w = &mut *self.w;
+        let x = self.qp.x();
         if x.len() != NX {
             return false;
         }
@@ -1345,6 +1373,141 @@ mod tests {
     #[test]
     fn reduction_matches_full_qp_with_bounds() {
         compare_with_full_qp(false);
+    }
+
+    /// Re-solve the QP the optimiser just solved with Clarabel and with the dense solver alone;
+    /// returns (|Δobjective| / (1 + |objective|), dense violation, Clarabel violation, dense
+    /// iterations), or `None` when the dense solver reported non-convergence (the optimiser then
+    /// falls back to Clarabel).
+    fn compare_solvers(opt: &mut PhysicsOptimiser) -> Option<(f64, f64, f64, u32)> {
+        let qp = &mut opt.qp;
+        let c = qp.solve_clarabel();
+        assert!(c.ok, "Clarabel failed: {c:?}");
+        let xc: [f64; NX] = qp.x().try_into().unwrap();
+        let d = qp.solve_dense_only();
+        if !d.converged {
+            return None;
+        }
+        let xd: [f64; NX] = qp.x().try_into().unwrap();
+        let (oc, vc) = qp.evaluate(&xc);
+        let (od, vd) = qp.evaluate(&xd);
+        Some(((od - oc).abs() / (1.0 + oc.abs()), vd, vc, d.iterations))
+    }
+
+    /// Tolerances of the comparison: objective relative to 1 + |objective|, constraint violation
+    /// in the QP's scaled units (λ̃ = λ / σ; box rows in m/s²).
+    const OBJ_TOL: f64 = 1e-5;
+    const VIOL_TOL: f64 = 1e-5;
+
+    /// The dense solver against Clarabel on random perturbed states (both feet near the floor,
+    /// with and without the box rows).
+    #[test]
+    fn dense_solver_matches_clarabel_on_random_frames() {
+        let body = Body::default();
+        let mut worst = (0.0f64, 0.0f64, 0u32);
+        let (mut solved, mut total) = (0, 0);
+        for seed in 0..20u64 {
+            let mut opt = PhysicsOptimiser::new(&body, PhysicsConfig::default()).unwrap();
+            perturbed(&mut opt);
+            let mut s = seed.wrapping_mul(2654435761).wrapping_add(7);
+            for k in 0..NV {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                opt.v[k] += (((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5) * 0.4;
+            }
+            opt.cfg.floor_height = -10.0;
+            assert!(opt.prepare());
+            let low = opt
+                .w
+                .p_world
+                .iter()
+                .map(|p| p.y)
+                .fold(f64::INFINITY, f64::min);
+            opt.cfg.floor_height = low + 0.002 * (seed % 3) as f64;
+            assert!(opt.prepare());
+            for relaxed in [false, true] {
+                assert!(opt.solve_qp(relaxed));
+                total += 1;
+                let Some((dobj, vd, vc, it)) = compare_solvers(&mut opt) else {
+                    continue;
+                };
+                solved += 1;
+                assert!(dobj < OBJ_TOL, "seed {seed}: objective differs by {dobj:e}");
+                assert!(
+                    vd < VIOL_TOL,
+                    "seed {seed}: violation {vd:e} (Clarabel {vc:e})"
+                );
+                worst = (worst.0.max(dobj), worst.1.max(vd), worst.2.max(it));
+            }
+        }
+        println!(
+            "random frames: dense converged on {solved}/{total}; worst objective difference {:.2e}, worst violation {:.2e}, max iterations {}",
+            worst.0, worst.1, worst.2
+        );
+        assert!(solved > 0);
+    }
+
+    /// The dense solver against Clarabel on every frame of the real walking clip (skips when the
+    /// data is absent).
+    #[test]
+    fn dense_solver_matches_clarabel_on_walking_clip() {
+        use crate::reference::{estimate_floor, frames_from_poses, ContactLabels};
+        let path = simucap_motion::default_data_dir().join("motion/cmu_subject131_bvh/131_01.bvh");
+        if !path.exists() {
+            println!(
+                "SKIP dense_solver_matches_clarabel_on_walking_clip: {} not found (set SIMUCAP_DATA)",
+                path.display()
+            );
+            return;
+        }
+        let body = Body::default();
+        let src = simucap_motion::import(&path).unwrap();
+        let clip = simucap_motion::retarget(&src, &body, 60.0).unwrap();
+        let floor = estimate_floor(&body, &clip.poses);
+        let frames = frames_from_poses(
+            &body,
+            &clip.poses,
+            clip.fps,
+            floor,
+            ContactLabels::default(),
+        );
+        let cfg = PhysicsConfig {
+            floor_height: f64::from(floor),
+            ..PhysicsConfig::default()
+        };
+        let mut opt = PhysicsOptimiser::new(&body, cfg).unwrap();
+        opt.reset(&clip.poses[0], frames[1].joint_velocity[0]);
+        let (mut worst_obj, mut worst_v, mut max_it, mut n) = (0.0f64, 0.0f64, 0u32, 0);
+        let mut not_converged = 0;
+        let mut iters = Vec::new();
+        for f in &frames[1..] {
+            let out = opt.step(f);
+            if out.status == StepStatus::Kinematic {
+                continue;
+            }
+            let Some((dobj, vd, vc, it)) = compare_solvers(&mut opt) else {
+                not_converged += 1;
+                continue;
+            };
+            assert!(dobj < OBJ_TOL, "frame {n}: objective differs by {dobj:e}");
+            assert!(
+                vd < VIOL_TOL,
+                "frame {n}: violation {vd:e} (Clarabel {vc:e})"
+            );
+            worst_obj = worst_obj.max(dobj);
+            worst_v = worst_v.max(vd);
+            max_it = max_it.max(it);
+            iters.push(it);
+            n += 1;
+        }
+        iters.sort_unstable();
+        println!(
+            "walking clip: {n} frames compared ({not_converged} more where the dense solver did not converge), worst objective difference {worst_obj:.2e}, worst violation {worst_v:.2e}, dense iterations median {} max {max_it}; health {:?}",
+            iters[iters.len() / 2],
+            opt.health()
+        );
+        assert!(n > 100);
     }
 
     /// The sparse Hessian assembly equals a dense one from the same Jacobians.

@@ -2,6 +2,9 @@
 //! that every frame only overwrites values (`update_P/q/A/b`, presolve off, structural zeros kept:
 //! no allocation by us, no re-analysis of the KKT pattern by Clarabel).
 //!
+//! The same data also feed the dense solver of [`crate::ipm`] (tried first by default,
+//! [`QpSolver`]); Clarabel is the reference and the fallback.
+//!
 //! Clarabel solves `min ½ xᵀ P x + qᵀ x  s.t.  A x + s = b,  s ∈ K` (Goulart & Chen, "Clarabel: An
 //! interior-point solver for conic programs with quadratic objectives", 2024).
 //!
@@ -22,6 +25,7 @@
 //! | `48 + 3 i .. 48 + 3 i + 3` | second-order cone `‖(λx, λz)‖ ≤ μ λy` (exact Coulomb cone) |
 //!
 //! Point `i` belongs to foot `i / 4`; its six box rows touch only that foot's six `z` columns.
+use crate::ipm::DenseIpm;
 use crate::PhysicsError;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -91,22 +95,48 @@ impl BoxRow {
     ];
 }
 
+/// The dense solver runs to the configured tolerance times this (its dual residual may end up to
+/// [`crate::ipm`]'s slack above it; the comparison tests hold it to Clarabel's objective). A
+/// tighter tolerance is beyond the accuracy of its normal equations on this data.
+const DENSE_TOL_FACTOR: f64 = 1.0;
+
+/// Which solver [`ContactQp::solve`] tries first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum QpSolver {
+    /// The dense interior-point method of [`crate::ipm`], falling back to Clarabel when it does
+    /// not converge (default; on the walking clip it converges on 495 of 496 frames).
+    #[default]
+    Dense,
+    /// Clarabel only (the reference).
+    Clarabel,
+}
+
 /// What one solve returned.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct QpOutcome {
+    /// Clarabel's status, or `Solved` when the dense solver converged.
     pub status: SolverStatus,
+    /// Iterations of all solvers tried.
     pub iterations: u32,
     /// `Solved` or `AlmostSolved` and a finite solution.
     pub ok: bool,
+    /// The dense solver was tried and failed (Clarabel was used instead).
+    pub fallback: bool,
 }
 
-/// The reduced QP with its persistent Clarabel solver.
+/// The reduced QP with its persistent Clarabel solver and the dense solver.
 pub struct ContactQp {
     solver: DefaultSolver<f64>,
     p_vals: Vec<f64>,
     q: Vec<f64>,
     a_vals: Vec<f64>,
     b: Vec<f64>,
+    kind: QpSolver,
+    dense: Box<DenseIpm>,
+    /// The last solution came from the dense solver.
+    used_dense: bool,
+    max_iter: u32,
+    tol: f64,
 }
 
 impl std::fmt::Debug for ContactQp {
@@ -218,6 +248,11 @@ impl ContactQp {
             q,
             a_vals,
             b,
+            kind: QpSolver::Clarabel,
+            dense: DenseIpm::new(mu),
+            used_dense: false,
+            max_iter,
+            tol,
         })
     }
 
@@ -271,8 +306,68 @@ impl ContactQp {
         }
     }
 
-    /// Copy the values into the solver and solve.
+    /// Whether the last solution came from the dense solver.
+    pub fn last_was_dense(&self) -> bool {
+        self.used_dense
+    }
+
+    /// Choose the solver tried first (the constructor picks Clarabel).
+    pub fn set_solver(&mut self, kind: QpSolver) {
+        self.kind = kind;
+    }
+
+    /// Copy the values into the dense solver's layout.
+    fn load_dense(&mut self) {
+        let d = &mut *self.dense;
+        for j in 0..NX {
+            for i in 0..=j {
+                let v = self.p_vals[p_index(i, j)];
+                d.p[i][j] = v;
+                d.p[j][i] = v;
+            }
+        }
+        d.q.copy_from_slice(&self.q);
+        for i in 0..NP {
+            let foot = i / NP_FOOT;
+            for k in 0..NR {
+                for c in 0..6 {
+                    d.box_a[NR * i + k][c] =
+                        self.a_vals[(6 * foot + c) * NR * NP_FOOT + (i % NP_FOOT) * NR + k];
+                }
+                d.box_b[NR * i + k] = self.b[NR * i + k];
+            }
+        }
+        d.mu = -self.a_vals[NA_Z + 1];
+    }
+
+    /// Solve with the dense solver first (when chosen), falling back to Clarabel.
     pub fn solve(&mut self) -> QpOutcome {
+        let mut iterations = 0;
+        let mut fallback = false;
+        if self.kind == QpSolver::Dense {
+            self.load_dense();
+            let out = self.dense.solve(self.max_iter, DENSE_TOL_FACTOR * self.tol);
+            iterations = out.iterations;
+            if out.converged && self.dense.x().iter().all(|x| x.is_finite()) {
+                self.used_dense = true;
+                return QpOutcome {
+                    status: SolverStatus::Solved,
+                    iterations,
+                    ok: true,
+                    fallback: false,
+                };
+            }
+            fallback = true;
+        }
+        let mut out = self.solve_clarabel();
+        out.iterations += iterations;
+        out.fallback = fallback;
+        out
+    }
+
+    /// Copy the values into Clarabel and solve.
+    pub fn solve_clarabel(&mut self) -> QpOutcome {
+        self.used_dense = false;
         let up = self
             .solver
             .update_P(&self.p_vals)
@@ -284,6 +379,7 @@ impl ContactQp {
                 status: SolverStatus::NumericalError,
                 iterations: 0,
                 ok: false,
+                fallback: false,
             };
         }
         self.solver.solve();
@@ -296,7 +392,23 @@ impl ContactQp {
             status: sol.status,
             iterations: sol.iterations,
             ok,
+            fallback: false,
         }
+    }
+
+    /// Solve with the dense solver only (no fallback; tests and comparisons).
+    pub fn solve_dense_only(&mut self) -> crate::ipm::IpmOutcome {
+        self.load_dense();
+        let out = self.dense.solve(self.max_iter, DENSE_TOL_FACTOR * self.tol);
+        self.used_dense = true;
+        out
+    }
+
+    /// Objective `½ xᵀ P x + qᵀ x` and largest constraint violation (box rows, cones) of `x`
+    /// for the current data.
+    pub fn evaluate(&mut self, x: &[f64; NX]) -> (f64, f64) {
+        self.load_dense();
+        (self.dense.objective(x), self.dense.violation(x))
     }
 
     /// The box rows as dense `(coefficients on z, right-hand sides)` (tests).
@@ -318,7 +430,11 @@ impl ContactQp {
     /// The last solution (NX).
     #[inline(always)]
     pub fn x(&self) -> &[f64] {
-        &self.solver.solution.x
+        if self.used_dense {
+            self.dense.x()
+        } else {
+            &self.solver.solution.x
+        }
     }
 }
 

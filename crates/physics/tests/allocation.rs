@@ -2,8 +2,9 @@
 //!
 //! Our code allocates nothing per frame. Clarabel 0.11 does, once per `solve`: its internal timers
 //! (a `HashMap<&str, InnerTimer>` that cannot be switched off) re-insert their sub-timers, one
-//! ~400-byte allocation (set `ALLOC_BT=1` to print the backtrace of the first one). The test
-//! asserts at most one allocation per QP solve and prints the count.
+//! ~400-byte allocation (set `ALLOC_BT=1` to print the backtrace of the first one). The dense
+//! solver (default) allocates nothing. The test asserts at most one allocation per Clarabel solve
+//! (with the dense solver: per fallback to Clarabel) and prints the count.
 #![allow(clippy::unwrap_used)] // tests may unwrap
 #![allow(unsafe_code)] // GlobalAlloc is an unsafe trait; this test only forwards to the system allocator.
 use simucap_body::{Body, Pose};
@@ -76,9 +77,17 @@ fn step_does_not_allocate() {
     let h = *opt.health();
     // One solve per step, a second one (relaxed) after each failed full QP.
     let solves = steps + h.qp_failures as usize;
-    println!("allocations in {steps} steps ({solves} QP solves): {n} (health {h:?})");
+    // Only Clarabel allocates (one timer map per solve): with the dense solver (default) that is
+    // only the solves that fell back to it.
+    let clarabel_solves = match opt.config().qp_solver {
+        simucap_physics::QpSolver::Clarabel => solves,
+        simucap_physics::QpSolver::Dense => h.dense_fallbacks as usize,
+    };
+    println!(
+        "allocations in {steps} steps ({solves} QP solves, {clarabel_solves} by Clarabel): {n} (health {h:?})"
+    );
     assert!(
-        n <= solves,
-        "the physics step allocated {n} times in {steps} steps ({solves} solves)"
+        n <= clarabel_solves,
+        "the physics step allocated {n} times in {steps} steps ({clarabel_solves} Clarabel solves)"
     );
 }

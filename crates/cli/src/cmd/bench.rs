@@ -275,7 +275,8 @@ fn dynamics_stage(args: &Args) -> Result<()> {
         }),
     ));
     // --- physics step (simucap-physics) ---------------------------------------------------
-    // One full step of the physics optimiser (dynamics terms, dual PD, condensation, Clarabel QP,
+    // One full step of the physics optimiser (dynamics terms, dual PD, condensation, QP with the
+    // default solver (the dense interior point; Clarabel as fallback),
     // semi-implicit Euler) tracking the clip: the clip's rotations and FK joint velocities as the
     // "network" outputs, contact labels from foot height and speed. Each pass restarts from the
     // clip's first pose (the reset is timed with frame 0; the median does not see it).
