@@ -29,14 +29,7 @@ impl FeedForwardNet {
         name: &str,
         options: SessionOptions,
     ) -> Result<FeedForwardNet, NetsError> {
-        let entry = manifest.net(name)?;
-        let model = Model::load(
-            rt,
-            &manifest.file(&entry.file),
-            &entry.step_spec(),
-            entry.sha256.as_deref(),
-            options,
-        )?;
+        let (entry, model) = crate::model::load_step(rt, manifest, name, options)?;
         Self::new(entry, model)
     }
 

@@ -213,3 +213,22 @@ impl Model {
         Ok(result)
     }
 }
+
+/// Net `name` of `manifest` and its step graph, loaded and checked against the manifest (file,
+/// interface, sha256): the shared first step of every net wrapper.
+pub(crate) fn load_step<'m>(
+    rt: &crate::library::Runtime,
+    manifest: &'m crate::manifest::Manifest,
+    name: &str,
+    options: SessionOptions,
+) -> Result<(&'m crate::manifest::NetEntry, Model), NetsError> {
+    let entry = manifest.net(name)?;
+    let model = Model::load(
+        rt,
+        &manifest.file(&entry.file),
+        &entry.step_spec(),
+        entry.sha256.as_deref(),
+        options,
+    )?;
+    Ok((entry, model))
+}

@@ -78,14 +78,7 @@ impl RecurrentNet {
         name: &str,
         options: SessionOptions,
     ) -> Result<RecurrentNet, NetsError> {
-        let entry = manifest.net(name)?;
-        let model = Model::load(
-            rt,
-            &manifest.file(&entry.file),
-            &entry.step_spec(),
-            entry.sha256.as_deref(),
-            options,
-        )?;
+        let (entry, model) = crate::model::load_step(rt, manifest, name, options)?;
         let init = match (
             entry.init_spec(),
             entry.init.as_ref().and_then(|i| i.file.as_ref()),
