@@ -20,6 +20,7 @@ from .config import CONFIGS, get_config
 from .dataset import Dataset, DatasetError
 from .export import export_all, save_weights
 from .golden import write_golden
+from .nets import TSN, SimuCap
 from .train import TrainOptions, setup, train_main, train_tsn
 
 
@@ -44,6 +45,14 @@ def parse(argv=None) -> argparse.Namespace:
     p.add_argument("--tsn-width", type=int, help="TSN model width (default: paper's 512)")
     p.add_argument("--tsn-ff", type=int, help="TSN feed-forward width")
     p.add_argument("--exporter", choices=("legacy", "dynamo"), default="legacy", help="torch ONNX exporter (default legacy, dynamo=False)")
+    p.add_argument("--budget-minutes", type=float, help="wall-clock budget of the nets stage: no epoch starts that would end after it (best epoch kept)")
+    p.add_argument("--tsn-budget-minutes", type=float, help="wall-clock budget of the TSN stage")
+    p.add_argument("--nets-from", help="take the (non-TSN) networks from this trained model folder's weights.pt instead of training them "
+                   "(same network specs required; e.g. full = kinematic's nets + a TSN)")
+    p.add_argument("--tsn-from", help="take the TSN from this trained model folder's weights.pt instead of training it")
+    p.add_argument("--tsn-source", choices=("physics", "proxy"), default="physics",
+                   help="TSN input trajectory: 'physics' = DATA/physics/ from `simucap dataset physics` (our Rust physics optimiser), "
+                   "'proxy' = a kinematic proxy (scaled true velocity; tests only)")
     p.add_argument("--golden", help="also write golden vectors into this folder")
     p.add_argument("--golden-sequences", type=int, default=3)
     p.add_argument("--golden-frames", type=int, default=360)
@@ -55,6 +64,44 @@ def _spread(metas, n):
         return metas
     step = len(metas) / n
     return [metas[int(i * step)] for i in range(n)]
+
+
+def _load_weights(folder: str) -> dict:
+    path = os.path.join(folder, "weights.pt")
+    if not os.path.exists(path):
+        raise ValueError(f"{path}: no such file (train that configuration first)")
+    return torch.load(path, map_location="cpu", weights_only=False)
+
+
+def _train_log(folder: str) -> dict:
+    path = os.path.join(folder, "train_log.json")
+    if os.path.exists(path):
+        with open(path, encoding="utf-8") as f:
+            return json.load(f)
+    return {}
+
+
+def load_nets(cfg, folder: str):
+    """The non-TSN networks of ``folder`` (a trained configuration with the same network specs)."""
+    w = _load_weights(folder)
+    if w["config"]["nets"] != cfg.to_json()["nets"]:
+        raise ValueError(f"{folder}: its networks differ from configuration {cfg.name!r}'s (sizes or wiring)")
+    model = SimuCap(cfg)
+    model.load_state_dict(w["model"])
+    hist = dict(_train_log(folder).get("nets") or {})
+    hist["taken_from"] = os.path.abspath(folder)
+    return model, hist
+
+
+def load_tsn(cfg, folder: str):
+    w = _load_weights(folder)
+    if w.get("tsn") is None or w["config"]["tsn"] != cfg.to_json()["tsn"]:
+        raise ValueError(f"{folder}: no TSN with configuration {cfg.name!r}'s TSN spec")
+    tsn = TSN(cfg.tsn)
+    tsn.load_state_dict(w["tsn"])
+    hist = dict(_train_log(folder).get("tsn") or {})
+    hist["taken_from"] = os.path.abspath(folder)
+    return tsn, hist
 
 
 def main(argv=None) -> int:
@@ -98,12 +145,33 @@ def main(argv=None) -> int:
         f"({sum(c.frames for c in train_clips)} frames), {len(val_clips)} validation; "
         f"loaded in {time.perf_counter() - t0:.1f} s; {d.world} process(es), {torch.get_num_threads()} thread(s)")
     opts = TrainOptions(seed=a.seed, epochs=a.epochs, patience=a.patience, batch=a.batch, lr=a.lr,
-                        window=a.window, device=a.device, max_batches=a.max_batches)
+                        window=a.window, device=a.device, max_batches=a.max_batches,
+                        budget_s=None if a.budget_minutes is None else a.budget_minutes * 60,
+                        tsn_budget_s=None if a.tsn_budget_minutes is None else a.tsn_budget_minutes * 60)
     t1 = time.perf_counter()
-    model, hist = train_main(cfg, train_clips, val_clips, opts, d, log)
-    tsn, tsn_hist = None, None
-    if cfg.tsn is not None:
-        tsn, tsn_hist = train_tsn(cfg, train_clips, val_clips, opts, d, log)
+    try:
+        if a.nets_from:
+            model, hist = load_nets(cfg, a.nets_from)
+            log(f"networks taken from {a.nets_from} (not retrained)")
+        else:
+            model, hist = train_main(cfg, train_clips, val_clips, opts, d, log)
+        tsn, tsn_hist = None, None
+        if cfg.tsn is not None:
+            if a.tsn_from:
+                tsn, tsn_hist = load_tsn(cfg, a.tsn_from)
+                log(f"TSN taken from {a.tsn_from} (not retrained)")
+            else:
+                tsn_train, tsn_val = train_clips, val_clips
+                if a.tsn_source == "physics":
+                    tsn_train, tsn_val = D.attach_physics(ds, train_clips), D.attach_physics(ds, val_clips)
+                    log(f"TSN on physics trajectories: {len(tsn_train)} of {len(train_clips)} training and {len(tsn_val)} of "
+                        f"{len(val_clips)} validation sequences (the others' physics runs diverged)")
+                    if not tsn_train or not tsn_val:
+                        raise ValueError("no usable physics trajectories for the TSN")
+                tsn, tsn_hist = train_tsn(cfg, tsn_train, tsn_val, opts, d, log)
+    except (DatasetError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     seconds = time.perf_counter() - t1
     log(f"trained in {seconds:.1f} s")
     if d.active:

@@ -22,22 +22,28 @@ Per window (``Sampler.window``):
 The dataset's ``joint_vel`` is a central difference of the joint positions; the paper's eq. 2 writes
 a backward difference. Central is used (it is what the dataset stores, and half a frame less lag).
 
-TSN samples (:class:`TsnSampler`, windows of the TSN's length, every frame a target): the TSN corrects the physics stage's trajectory, which does
-not exist yet. Until it does, the "old" trajectory is a KINEMATIC PROXY: the true root velocity
-times a random per-clip scale ``U(0.7, 1.3)`` plus a constant bias ``N(0, 0.05) m/s`` and white
-noise 0.02 m/s. Features are world-frame (y-up); every clip gets a random rotation about the
-vertical axis so that the net does not learn a heading.
+TSN samples (:class:`TsnSampler`, windows of the TSN's length, every frame a target): the TSN
+corrects the physics stage's trajectory. Its input trajectory ("old" root velocity) is, with
+``--tsn-source physics`` (the default), what OUR physics optimiser (crates/physics, run by
+``simucap dataset physics``) produced for the sequence when driven by perturbed ground truth (GT
+rotations with noise, GT joint velocities times a per-sequence scale U(0.7, 1.3) plus noise, GT
+contacts with flips; crates/dataset/FORMAT.md) — a stand-in for the networks' errors, since the
+TSN is trained separately from the networks. With ``--tsn-source proxy`` (tests, no physics files)
+it is a KINEMATIC PROXY: the true root velocity times a random per-clip scale ``U(0.7, 1.3)`` plus
+a constant bias ``N(0, 0.05) m/s`` and white noise 0.02 m/s. Features are world-frame (y-up); every
+clip gets a random rotation about the vertical axis so that the net does not learn a heading.
 """
 from __future__ import annotations
 
 import math
+import os
 from typing import Dict, List, Tuple
 
 import numpy as np
 
 from . import fk
 from . import layout as L
-from .dataset import Dataset
+from .dataset import Dataset, DatasetError
 
 ACC_NOISE = 0.1  # m/s^2
 ORI_NOISE_DEG = 0.5
@@ -73,10 +79,63 @@ class Clip:
         self.acc = {"clean": t["imu_acc"], "noisy": t["imu_acc_noisy"]}
         self.contact = t["contact"]
         self.frames = int(t["local_rot"].shape[0])
+        #: Root velocity (world, m/s) of our physics optimiser driven by perturbed ground truth
+        #: (``simucap dataset physics``), when attached: the TSN's input trajectory.
+        self.v_phys = None
 
 
 def load_clips(ds: Dataset, metas: List[dict]) -> List[Clip]:
     return [Clip(ds.load(m), m) for m in metas]
+
+
+def physics_file(ds: Dataset, meta: dict) -> str:
+    """Where ``simucap dataset physics`` wrote a sequence's physics trajectory."""
+    return os.path.join(ds.root, "physics", os.path.basename(meta["file"]))
+
+
+#: Sequences whose physics run diverged are left out of the TSN's samples: any state reset of
+#: the optimiser, or an RMS root-velocity error against ground truth above this (m/s).
+PHYSICS_MAX_RMS_VEL_ERROR = 2.0
+
+
+def attach_physics(ds: Dataset, clips: List[Clip]) -> List[Clip]:
+    """Reads every clip's physics root velocity (``DATA/physics/``, crates/dataset/FORMAT.md) and
+    returns the clips usable for the TSN: those whose physics run did not diverge (index.json's
+    per-sequence health and metrics; see :data:`PHYSICS_MAX_RMS_VEL_ERROR`)."""
+    import json
+
+    from safetensors.numpy import load_file
+
+    index_path = os.path.join(ds.root, "physics", "index.json")
+    if not os.path.exists(index_path):
+        raise DatasetError(f"{index_path}: no physics trajectories; run `simucap dataset physics --data {ds.root}` first "
+                           "(or train the TSN with --tsn-source proxy)")
+    with open(index_path, encoding="utf-8") as f:
+        index = json.load(f)
+    if index.get("format") != "simucap-dataset-physics":
+        raise DatasetError(f"{index_path}: not a simucap physics index (format {index.get('format')!r})")
+    entries = {e["file"]: e for e in index.get("sequences", [])}
+    usable = []
+    for clip in clips:
+        name = os.path.basename(clip.meta["file"])
+        path = physics_file(ds, clip.meta)
+        if name not in entries or not os.path.exists(path):
+            raise DatasetError(f"{path}: no physics trajectory; run `simucap dataset physics --data {ds.root}` first "
+                               "(or train the TSN with --tsn-source proxy)")
+        t = load_file(path)
+        v = t.get("root_vel_physics")
+        if v is None or v.shape != (clip.frames, 3):
+            raise DatasetError(f"{path}: expected root_vel_physics [{clip.frames}, 3], found "
+                               f"{None if v is None else list(v.shape)}")
+        if not np.all(np.isfinite(v)):
+            raise DatasetError(f"{path}: non-finite physics velocities")
+        clip.v_phys = v.astype(np.float32)
+        e = entries[name]
+        resets = (e.get("health") or {}).get("state_resets", 0)
+        err = (e.get("metrics") or {}).get("rms_vel_error", 0.0)
+        if resets == 0 and (err is None or err <= PHYSICS_MAX_RMS_VEL_ERROR):
+            usable.append(clip)
+    return usable
 
 
 def _interp(a: np.ndarray, i0, i1, f, quat=False):
@@ -219,9 +278,13 @@ class TsnSampler:
         sl = slice(start, start + n)
         v_true = clip.jvel[sl, 0].astype(np.float64)
         acc = clip.acc[variant][sl].astype(np.float64)
-        scale = rng.uniform(0.7, 1.3)
-        bias = rng.normal(scale=0.05, size=3)
-        v_old = scale * v_true + bias + rng.normal(scale=0.02, size=v_true.shape)
+        if clip.v_phys is not None:
+            # The physics optimiser's trajectory (its input was perturbed ground truth, FORMAT.md).
+            v_old = clip.v_phys[sl].astype(np.float64)
+        else:
+            scale = rng.uniform(0.7, 1.3)
+            bias = rng.normal(scale=0.05, size=3)
+            v_old = scale * v_true + bias + rng.normal(scale=0.02, size=v_true.shape)
         yaw = fk.quat_to_matrix(yaw_quat(rng.uniform(-math.pi, math.pi)))
         rot = lambda v: np.einsum("ij,...j->...i", yaw, v)  # noqa: E731
         return {"feats": tsn_features(rot(v_old), rot(acc)), "target": rot(v_true).astype(np.float32)}

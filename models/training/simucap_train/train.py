@@ -44,6 +44,10 @@ class TrainOptions:
     device: str = "cpu"
     #: Stop an epoch after this many batches (smoke runs); None = a full epoch.
     max_batches: Optional[int] = None
+    #: Wall-clock budget of the nets stage / the TSN stage in seconds: no epoch starts after it is
+    #: spent (the best epoch so far is kept). None = no budget (epochs and early stopping only).
+    budget_s: Optional[float] = None
+    tsn_budget_s: Optional[float] = None
 
 
 @dataclass
@@ -110,12 +114,22 @@ def _epoch_loop(
     lr: float,
     d: Dist,
     log: Callable[[str], None],
+    budget_s: Optional[float] = None,
 ) -> dict:
     """Generic Adam + early-stopping loop; ``step(model, train)`` returns a batch loss."""
     opt = torch.optim.Adam(model.parameters(), lr=lr)
     best, best_state, best_epoch, bad = math.inf, copy.deepcopy(model.state_dict()), -1, 0
     history = []
+    start = time.perf_counter()
+    stopped = "epochs"
     for epoch in range(epochs):
+        if budget_s is not None and epoch > 0:
+            # Stop when the next epoch (as long as the last one) would end past the budget.
+            spent = float(_reduce_sum([time.perf_counter() - start], d)[0]) / d.world
+            if spent + history[-1]["seconds"] >= budget_s:
+                log(f"[{name}] time budget of {budget_s / 60:.1f} min spent after {epoch} epochs (best {best_epoch}: {best:.5f})")
+                stopped = "budget"
+                break
         t0 = time.perf_counter()
         model.train()
         total = 0.0
@@ -142,9 +156,11 @@ def _epoch_loop(
             bad += 1
             if bad >= patience:
                 log(f"[{name}] early stop after epoch {epoch} (best {best_epoch}: {best:.5f})")
+                stopped = "early_stopping"
                 break
     model.load_state_dict(best_state)
-    return {"best_epoch": best_epoch, "best_val_loss": best, "epochs": history}
+    return {"best_epoch": best_epoch, "best_val_loss": best, "epochs": history, "stopped_by": stopped,
+            "budget_s": budget_s, "seconds": time.perf_counter() - start}
 
 
 def train_main(cfg: Config, train_clips, val_clips, opts: TrainOptions, d: Dist, log) -> Tuple[SimuCap, dict]:
@@ -175,7 +191,7 @@ def train_main(cfg: Config, train_clips, val_clips, opts: TrainOptions, d: Dist,
         return [s, n]
 
     hist = _epoch_loop(cfg.name, net, step, validate, batches, opts.epochs or cfg.epochs,
-                       opts.patience or cfg.patience, opts.lr or cfg.lr, d, log)
+                       opts.patience or cfg.patience, opts.lr or cfg.lr, d, log, opts.budget_s)
     hist.update({"window": window, "batch": batch, "train_frames": sampler.total_frames})
     return model, hist
 
@@ -210,7 +226,9 @@ def train_tsn(cfg: Config, train_clips, val_clips, opts: TrainOptions, d: Dist, 
         return [s, n]
 
     hist = _epoch_loop("tsn", net, step, validate, batches, opts.epochs or cfg.epochs,
-                       opts.patience or cfg.patience, opts.lr or cfg.lr, d, log)
+                       opts.patience or cfg.patience, opts.lr or cfg.lr, d, log, opts.tsn_budget_s)
     hist.update({"clip_length": length, "batch": batch, "train_frames": sampler.total_frames,
-                 "trajectory": "kinematic proxy (true root velocity x U(0.7,1.3) + bias + noise); no physics outputs yet"})
+                 "trajectory": ("physics: our Rust physics optimiser driven by perturbed ground truth (simucap dataset physics)"
+                                if all(c.v_phys is not None for c in train_clips)
+                                else "kinematic proxy (true root velocity x U(0.7,1.3) + bias + noise)")})
     return model, hist

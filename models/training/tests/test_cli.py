@@ -31,7 +31,7 @@ def run(args):
 
 def test_tiny_full_trains_exports_and_golden_matches_onnx(dataset, tmp_path):
     out, gold = str(tmp_path / "models"), str(tmp_path / "golden")
-    assert run(["--data", dataset, "--out", out, "--config", "full", "--tiny", "--golden", gold, "--golden-frames", "320"]) == 0
+    assert run(["--data", dataset, "--out", out, "--config", "full", "--tiny", "--tsn-source", "proxy", "--golden", gold, "--golden-frames", "320"]) == 0
     d = os.path.join(out, "full_tiny")
     with open(os.path.join(d, "manifest.json")) as f:
         m = json.load(f)
@@ -100,3 +100,56 @@ def test_torchrun_ddp_two_processes(dataset, tmp_path):
     assert "2 process(es)" in r.stdout
     with open(tmp_path / "old_tiny" / "manifest.json") as f:
         assert json.load(f)["training"]["world_size"] == 2
+
+
+def _write_physics(dataset, scale):
+    """Physics files as `simucap dataset physics` writes them (FORMAT.md), here a scaled true
+    root velocity so that the test knows what the TSN should learn."""
+    from safetensors.numpy import save_file
+
+    from simucap_train.dataset import Dataset
+
+    ds = Dataset(dataset)
+    os.makedirs(os.path.join(dataset, "physics"), exist_ok=True)
+    entries = []
+    for k, m in enumerate(ds.sequences()):
+        # The first sequence is marked as diverged: it must be left out, not break training.
+        entries.append({"file": os.path.basename(m["file"]), "health": {"state_resets": int(k == 0)},
+                        "metrics": {"rms_vel_error": 0.1}})
+        t = ds.load(m)
+        v = (t["joint_vel"][:, 0] * scale).astype(np.float32)
+        save_file({"root_vel_physics": v, "root_pos_physics": np.cumsum(v, 0) / 60.0,
+                   "scale": np.array([scale], np.float32)},
+                  os.path.join(dataset, "physics", os.path.basename(m["file"])))
+    with open(os.path.join(dataset, "physics", "index.json"), "w") as f:
+        json.dump({"format": "simucap-dataset-physics", "version": 1, "sequences": entries}, f)
+
+
+def test_tsn_trains_on_physics_trajectories_and_missing_ones_are_a_clear_error(tmp_path, capsys):
+    ds = synth.write_dataset(str(tmp_path / "ds"))
+    assert run(["--data", ds, "--out", str(tmp_path / "m"), "--config", "old_tsn", "--tiny"]) == 2
+    assert "simucap dataset physics" in capsys.readouterr().err
+    _write_physics(ds, 1.25)
+    assert run(["--data", ds, "--out", str(tmp_path / "m"), "--config", "old_tsn", "--tiny"]) == 0
+    with open(os.path.join(tmp_path, "m", "old_tsn_tiny", "train_log.json")) as f:
+        log = json.load(f)
+    assert log["tsn"]["trajectory"].startswith("physics")
+    # Reusing the trained parts: same networks and TSN, nothing retrained, identical weights.
+    src = str(tmp_path / "m" / "old_tsn_tiny")
+    assert run(["--data", ds, "--out", str(tmp_path / "n"), "--config", "old_tsn", "--tiny", "--nets-from", src, "--tsn-from", src]) == 0
+    a = torch.load(os.path.join(src, "weights.pt"), weights_only=False)
+    b = torch.load(os.path.join(tmp_path, "n", "old_tsn_tiny", "weights.pt"), weights_only=False)
+    for k in a["model"]:
+        assert torch.equal(a["model"][k], b["model"][k])
+    for k in a["tsn"]:
+        assert torch.equal(a["tsn"][k], b["tsn"][k])
+    # A configuration whose networks differ cannot take them.
+    assert run(["--data", ds, "--out", str(tmp_path / "o"), "--config", "full", "--tiny", "--nets-from", src]) == 2
+
+
+def test_time_budget_stops_training(dataset, tmp_path):
+    assert run(["--data", dataset, "--out", str(tmp_path), "--config", "old", "--tiny", "--epochs", "50",
+                "--budget-minutes", "0.0001"]) == 0
+    with open(os.path.join(tmp_path, "old_tiny", "train_log.json")) as f:
+        log = json.load(f)
+    assert log["nets"]["stopped_by"] == "budget" and len(log["nets"]["epochs"]) == 1
