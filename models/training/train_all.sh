@@ -11,7 +11,7 @@
 #        kinematic nets (= full's nets)           60 min
 #        old nets (= old_tsn's nets)              50 min
 #        kinematic nets on the permissive subset  45 min
-#   4. TSNs on the physics trajectories (15 min each; one on all data, trained with old_tsn, one on
+#   4. TSNs on the physics trajectories (26 min on all data, 15 on the smaller permissive subset; one on all data, trained with old_tsn, one on
 #      the permissive subset, trained with permissive full); full = kinematic's nets + old_tsn's
 #      TSN (--nets-from / --tsn-from: nothing is trained twice; the TSN's input is physics driven
 #      by perturbed ground truth, the same for every configuration).
@@ -29,14 +29,14 @@ LOGS=${LOGS:-$DS/logs}
 [ -f "$DS/physics/index.json" ] || "$BIN" dataset physics --data "$DS" --jobs 2
 mkdir -p "$LOGS"
 COMMON=(--data "$DS" --hidden 64 --window 90 --lr 1e-3 --threads 1 --seed 0)
-TSN=(--tsn-width 128 --tsn-ff 512 --tsn-budget-minutes 15)
+TSN=(--tsn-width 128 --tsn-ff 512)
 train() { (cd models/training && "../../$PY" -m simucap_train "$@"); }
 train "${COMMON[@]}" --out .. --config kinematic --budget-minutes 60 > "$LOGS/kinematic.log" 2>&1 &
 train "${COMMON[@]}" --out .. --config old --budget-minutes 50 > "$LOGS/old.log" 2>&1 &
 train "${COMMON[@]}" --out ../permissive --config kinematic --licence permissive --budget-minutes 45 > "$LOGS/kinematic_permissive.log" 2>&1 &
 wait
-train "${COMMON[@]}" "${TSN[@]}" --out .. --config old_tsn --nets-from ../old > "$LOGS/old_tsn.log" 2>&1 &
-train "${COMMON[@]}" "${TSN[@]}" --out ../permissive --config full --licence permissive --nets-from ../permissive/kinematic > "$LOGS/full_permissive.log" 2>&1 &
+train "${COMMON[@]}" "${TSN[@]}" --tsn-budget-minutes 26 --out .. --config old_tsn --nets-from ../old > "$LOGS/old_tsn.log" 2>&1 &
+train "${COMMON[@]}" "${TSN[@]}" --tsn-budget-minutes 15 --out ../permissive --config full --licence permissive --nets-from ../permissive/kinematic > "$LOGS/full_permissive.log" 2>&1 &
 wait
 train "${COMMON[@]}" "${TSN[@]}" --out .. --config full --nets-from ../kinematic --tsn-from ../old_tsn > "$LOGS/full.log" 2>&1
 rm -rf models/permissive/kinematic   # an intermediate: permissive full holds the same networks
