@@ -1,22 +1,21 @@
 #!/usr/bin/env bash
-# The main job on a fresh machine: set up, build, then stream the built-in simulated performer over the
-# real wire protocol through a pseudo-terminal and decode it live (what a device on a serial port does).
-#   scripts/demo.sh [SECONDS]
+# The main job on a fresh machine: set up, build, then `simucap demo`: a simulated six-sensor device
+# streams the built-in performer over the real wire protocol, the first second of its T-pose calibrates,
+# the full pipeline runs live and the viewer opens. Without a display (DISPLAY unset) it runs headless:
+# rate and latency once a second, and take.glb written at the end.
+#   scripts/demo.sh [SECONDS] [more `simucap demo` flags]   (no SECONDS: until the window closes or Ctrl-C)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
 cargo build --release --quiet --bin simucap
 BIN=target/release/simucap
-SECONDS_TO_RUN=${1:-10}
-RATE=60
-FRAMES=$((SECONDS_TO_RUN * RATE))
-
-fifo=$(mktemp -u)
-mkfifo "$fifo"
-"$BIN" simulate --pty --rate "$RATE" --seconds $((SECONDS_TO_RUN + 5)) > "$fifo" &
-sim=$!
-trap 'kill $sim 2>/dev/null || true; rm -f "$fifo"' EXIT
-exec 3< "$fifo"
-read -r pty <&3
-echo "demo: simulated device on $pty, decoding $FRAMES frames..."
-"$BIN" sniff --serial "$pty" --frames "$FRAMES"
+args=()
+if [[ $# -gt 0 && $1 =~ ^[0-9]+([.][0-9]+)?$ ]]; then
+    args+=(--seconds "$1")
+    shift
+fi
+if [[ -z "${DISPLAY:-}" ]]; then
+    args+=(--headless)
+fi
+echo "demo: $BIN demo ${args[*]} $*"
+exec "$BIN" demo "${args[@]}" "$@"

@@ -25,8 +25,9 @@ const LAYERS: &[(&str, u8)] = &[
     ("simucap-export", 2),
     // 3: the per-frame pipeline.
     ("simucap-pipeline", 3),
-    // 4: the viewer.
+    // 4: the viewer and the evaluation.
     ("simucap-viewer", 4),
+    ("simucap-eval", 4),
     // 5: the command line and the binary.
     ("simucap-cli", 5),
     ("simucap", 5),

@@ -32,8 +32,18 @@ enum Command {
     Replay(cmd::replay::Args),
     /// Build or inspect the training dataset (`dataset build`, `dataset stats`).
     Dataset(cmd::dataset::Args),
-    /// Time a pipeline stage per call (`bench --stage dynamics`): median and p99.
+    /// Record a T-pose / N-pose calibration (a few seconds of standing still) to a JSON file.
+    Calibrate(cmd::calibrate::Args),
+    /// Per-stage and end-to-end latency on a replayed real clip (`bench --stage all`): p50/p90/p99, frames/s, peak RSS.
     Bench(cmd::bench::Args),
+    /// Evaluate the pipeline on the test split (or motion files): the ablation table and a report.
+    Eval(cmd::eval::Args),
+    /// Live capture through the pipeline: poses as JSON lines (or the viewer with --view).
+    Live(cmd::live::Args),
+    /// Replay a recording through the pipeline and write a .glb or .bvh take.
+    Export(cmd::export::Args),
+    /// The demo: the built-in simulated performer, calibrated, through the pipeline, in the viewer.
+    Demo(cmd::demo::Args),
 }
 
 /// Entry point used by the `simucap` binary.
@@ -50,6 +60,11 @@ pub fn main() -> ExitCode {
         Command::Replay(a) => cmd::replay::run(a),
         Command::Dataset(a) => cmd::dataset::run(a),
         Command::Bench(a) => cmd::bench::run(a),
+        Command::Eval(a) => cmd::eval::run(a),
+        Command::Calibrate(a) => cmd::calibrate::run(a),
+        Command::Live(a) => cmd::live::run(a),
+        Command::Export(a) => cmd::export::run(a),
+        Command::Demo(a) => cmd::demo::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -8,6 +8,7 @@
 //! build(source, out, options, progress)          => BuildReport  (rayon over clips)
 //! split_for(source, rel_path)                    => Split        deterministic train / validation / test
 //! Stats::from_index(index)                       => minutes and frames per source, split, activity
+//! write_physics / read_physics, PhysicsIndex    <=> DIR/physics/…  physics trajectories (FORMAT.md §7)
 //! ```
 //!
 //! The crate does not import motion itself: [`ClipSource`] is the seam (the CLI implements it with
@@ -18,6 +19,7 @@
 mod build;
 mod format;
 mod performer_source;
+mod physics;
 mod split;
 mod stats;
 
@@ -30,7 +32,11 @@ pub use format::{
     FORMAT_VERSION, FPS, INDEX_FILE, QUATERNION_ORDER, TENSORS,
 };
 pub use performer_source::PerformerSource;
-pub use split::{split_for, Split};
+pub use physics::{
+    read_physics, write_physics, Perturbation, PhysicsEntry, PhysicsIndex, PhysicsTrajectory,
+    PHYSICS_DIR, PHYSICS_FORMAT_NAME, PHYSICS_FORMAT_VERSION, PHYSICS_TENSORS,
+};
+pub use split::{fnv1a64, split_for, Split};
 pub use stats::{Stats, Tally};
 
 /// Errors of this crate.
@@ -56,6 +62,12 @@ pub enum DatasetError {
     },
     #[error("{path}: unsupported dataset format `{format}` version {version} (this build reads `{}` version {})", FORMAT_NAME, FORMAT_VERSION)]
     Version {
+        path: String,
+        format: String,
+        version: u32,
+    },
+    #[error("{path}: unsupported physics format `{format}` version {version} (this build reads `{}` version {})", PHYSICS_FORMAT_NAME, PHYSICS_FORMAT_VERSION)]
+    PhysicsVersion {
         path: String,
         format: String,
         version: u32,

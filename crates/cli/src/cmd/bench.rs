@@ -1,5 +1,14 @@
-//! `simucap bench --stage dynamics [--json]`: per-call latency of the pipeline's stages on poses
-//! from a moving clip, median and p99.
+//! `simucap bench [--stage decode|nets|dynamics|physics|tsn|all] [--frames N] [--json]
+//! [--config full] [--models DIR]`: per-stage and end-to-end latency, single thread.
+//!
+//! - `decode`, `nets`, `physics`, `tsn`, `all` ([`stages`]) replay a real clip through the product's
+//!   own code, frame by frame: a recording made by synthesising the six IMUs of CMU 131_01 walking
+//!   (else the built-in performer) and encoding them to wire bytes ([`replay`]), decoded by
+//!   `simucap_wire::StreamDecoder`, calibrated by `simucap_calibration`, run through
+//!   `simucap_pipeline::Pipeline` (normalisation, networks, physics optimiser, TSN). Per stage and
+//!   end to end: p50, p90, p99, mean, max, frames/s, and the process's peak RSS.
+//! - `dynamics` (this file): per-call latency of the dynamics algorithms and one physics step on
+//!   poses from a moving clip, median and p99:
 //!
 //! (clip → poses → q, v, a by finite differences on the manifold) => timings of RNEA, CRBA, ABA
 //! (and the bias forces, Jacobians) per call.
@@ -9,7 +18,8 @@
 //! swing of hips, knees, shoulders and elbows, a bobbing, turning root). Each call is timed on its
 //! own with `Instant` (its fixed overhead, measured and printed, is included in the numbers); all
 //! frames are run `--passes` times. Micro-benchmarks with criterion live in
-//! `crates/dynamics/benches/`, the comparison with Pinocchio in `benches/dynamics_vs_pinocchio.sh`.
+//! `crates/dynamics/benches/` and the root package's `benches/`, the comparison with Pinocchio in
+//! `benches/dynamics_vs_pinocchio.sh`, the Python reference pipeline in `benches/reference/run.sh`.
 use anyhow::{Context, Result};
 use clap::ValueEnum;
 use glam::{Quat, Vec3};
@@ -21,17 +31,30 @@ use std::hint::black_box;
 use std::path::PathBuf;
 use std::time::Instant;
 
-/// Stages that can be benchmarked (others are added with their crates).
+pub mod replay;
+pub mod stages;
+
+/// Stages that can be benchmarked.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Stage {
-    /// Rigid-body dynamics: RNEA, bias forces, CRBA, ABA, contact Jacobians.
+    /// Wire decoding of the replayed stream (`StreamDecoder`, one frame per push).
+    Decode,
+    /// The networks of the pipeline (from its per-stage timings).
+    Nets,
+    /// Rigid-body dynamics: RNEA, bias forces, CRBA, ABA, contact Jacobians, physics step.
     Dynamics,
+    /// The physics optimiser inside the pipeline (from its per-stage timings).
+    Physics,
+    /// The TSN's window inference inside the pipeline (from its per-stage timings).
+    Tsn,
+    /// decode -> calibrate-apply -> pipeline (nets, physics, TSN), end to end and per stage.
+    All,
 }
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Which stage to time.
-    #[arg(long, value_enum)]
+    #[arg(long, value_enum, default_value_t = Stage::All)]
     pub stage: Stage,
     /// Print JSON instead of a table.
     #[arg(long)]
@@ -43,9 +66,30 @@ pub struct Args {
     /// Times every frame is run per algorithm.
     #[arg(long, default_value_t = 20)]
     pub passes: usize,
-    /// At most this many frames of the clip (60 Hz).
-    #[arg(long, default_value_t = 600)]
-    pub frames: usize,
+    /// Frames to time (60 Hz). `dynamics`: at most this many frames of the clip (default 600);
+    /// the other stages replay the clip, looping it, for this many frames (default 3000).
+    #[arg(long)]
+    pub frames: Option<usize>,
+    /// Model configuration (kinematic, old, old_tsn, full) for nets / physics / tsn / all.
+    #[arg(long, default_value = "full")]
+    pub config: String,
+    /// Models folder holding `<config>/manifest.json` (default: `simucap_pipeline::default_models_dir()`:
+    /// `$SIMUCAP_MODELS`, else the repository's `models/`).
+    #[arg(long)]
+    pub models: Option<PathBuf>,
+    /// ONNX Runtime library to load (default: the nets crate's search order).
+    #[arg(long)]
+    pub ort_library: Option<PathBuf>,
+    /// Frames run before timing starts (ONNX Runtime's first runs are slow); not in the statistics.
+    #[arg(long, default_value_t = 60)]
+    pub warmup: usize,
+    /// Print the resident set size every this many frames (memory soak; 0 = never).
+    #[arg(long, default_value_t = 0)]
+    pub rss_every: usize,
+    /// Also write the replayed inputs and this run's results into DIR for the Python reference
+    /// (`benches/reference/run.sh`).
+    #[arg(long, value_name = "DIR")]
+    pub export: Option<PathBuf>,
 }
 
 const FPS: f32 = 60.0;
@@ -53,6 +97,7 @@ const FPS: f32 = 60.0;
 pub fn run(args: Args) -> Result<()> {
     match args.stage {
         Stage::Dynamics => dynamics_stage(&args),
+        _ => stages::run(&args),
     }
 }
 
@@ -116,15 +161,19 @@ fn poses(args: &Args, body: &Body) -> Result<(Vec<Pose>, String)> {
         let clip = simucap_motion::retarget(&src, body, FPS)
             .with_context(|| format!("retargeting {}", path.display()))?;
         let mut poses = clip.poses;
-        poses.truncate(args.frames.max(3));
+        poses.truncate(dynamics_frames(args).max(3));
         if poses.len() >= 3 {
             return Ok((poses, path.display().to_string()));
         }
     }
     Ok((
-        procedural(args.frames.max(3), body),
+        procedural(dynamics_frames(args).max(3), body),
         "procedural (rest pose + smooth swing)".to_string(),
     ))
+}
+
+fn dynamics_frames(args: &Args) -> usize {
+    args.frames.unwrap_or(600)
 }
 
 /// Rest pose plus a smooth walking-like motion: legs and arms swing in antiphase, knees and elbows

@@ -1,4 +1,6 @@
-//! `simucap dataset build|stats`: the training dataset export (format: `crates/dataset/FORMAT.md`).
+//! `simucap dataset build|stats|physics`: the training dataset export (format:
+//! `crates/dataset/FORMAT.md`); `physics` (module [`physics`]) runs the physics optimiser over a
+//! built dataset.
 //!
 //! `build` walks the shared motion data with `simucap_motion::catalog`, imports and retargets each
 //! clip onto a body of the clip's estimated subject height at 60 Hz, and hands it to
@@ -10,6 +12,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use simucap_body::{Body, Pose};
 use simucap_dataset::{ClipEntry, ClipSource, Index, LicenceFilter, PerformerSource, Stats, FPS};
 use std::path::{Path, PathBuf};
+
+pub mod physics;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -23,6 +27,9 @@ pub enum Sub {
     Build(BuildArgs),
     /// Print minutes and frames per split, source, licence and activity.
     Stats(StatsArgs),
+    /// Run the physics optimiser over every sequence, driven by perturbed ground truth, and write
+    /// its root trajectories to DATA/physics (TSN training targets; FORMAT.md §7).
+    Physics(physics::PhysicsArgs),
 }
 
 #[derive(clap::Args, Debug)]
@@ -62,6 +69,7 @@ pub fn run(args: Args) -> Result<()> {
     match args.command {
         Sub::Build(a) => build(a),
         Sub::Stats(a) => stats(a),
+        Sub::Physics(a) => physics::run(a),
     }
 }
 

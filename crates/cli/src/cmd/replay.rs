@@ -11,6 +11,7 @@ use crate::util::{self, MonitorOpts, SystemClock};
   simucap replay session.simucap
   simucap replay session.simucap --speed 4
   simucap replay session.simucap --speed 0 --json      # as fast as possible
+  simucap replay session.simucap --view                # poses in the viewer, with a timeline
 
 Rates are computed from the recorded host timestamps, so they are those of the original session
 whatever the speed. A torn last record (the recorder was killed) is ignored and reported.")]
@@ -27,10 +28,19 @@ pub struct Args {
     /// One JSON object per line (progress, then a final summary).
     #[arg(long)]
     pub json: bool,
+    /// Run the recording through calibration and the pipeline and show the take in the viewer,
+    /// with a timeline (needs a display).
+    #[arg(long)]
+    pub view: bool,
+    #[command(flatten)]
+    pub pipeline: super::capture::PipelineArgs,
 }
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<()> {
+    if args.view {
+        return super::view::replay(&args.file, &args.pipeline);
+    }
     let clock = SystemClock::new();
     let mut src = simucap_transport::ReplaySource::open(&args.file)?;
     let header = src.header().clone();
