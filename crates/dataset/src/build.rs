@@ -15,8 +15,69 @@ use rayon::prelude::*;
 use simucap_body::{forward_kinematics, Body, Pose, NUM_JOINTS, NUM_SENSORS};
 use simucap_imusim::{contact_labels, synthesize, NoiseModel};
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// The clips of the shared data folder (`simucap_motion::catalog`, duplicates left out) as the
+/// dataset lists them: each entry (its origin `motion/<set>/...` decides the split, its licence is
+/// marked non-commercial where the catalog says so) and its motion file. `simucap dataset build` and
+/// the evaluation both take their clips from here, so that the evaluation's test split is the
+/// dataset's.
+pub fn shared_data_clips(data: &Path) -> Vec<(ClipEntry, PathBuf)> {
+    let mut out = Vec::new();
+    for e in simucap_motion::catalog(data) {
+        if e.duplicate_of.is_some() {
+            continue; // the same motion in other units (subject 131 `scaled_*`)
+        }
+        let (name, nc) = match e.licence {
+            simucap_motion::Licence::Permissive(n) => (n, false),
+            simucap_motion::Licence::NonCommercial(n) => (n, true),
+        };
+        let mut licence = name.to_string();
+        if nc && licence_class(&licence) != "non-commercial" {
+            licence.push_str(" [non-commercial]");
+        }
+        let rel = e
+            .path
+            .strip_prefix(data)
+            .unwrap_or(&e.path)
+            .to_string_lossy()
+            .replace('\\', "/");
+        let origin = if rel.starts_with("motion/") {
+            rel
+        } else {
+            format!("motion/{}/{rel}", e.source.folder())
+        };
+        let entry = ClipEntry {
+            origin,
+            source: e.source.folder().to_string(),
+            licence,
+            activity: e.activity.clone(),
+            subject_height: e.subject_height.unwrap_or(0.0),
+        };
+        out.push((entry, e.path.clone()));
+    }
+    out
+}
+
+/// Import a motion file and retarget it onto a body of the subject's height (stated, else
+/// estimated from the source skeleton, else 1.75 m; kept in a plausible adult range, 1.45–2.05 m;
+/// mass 23 kg/m² × height²) at [`FPS`]: how every shared-data clip becomes a sequence.
+pub fn import_retargeted(
+    path: &Path,
+    stated_height: Option<f32>,
+) -> Result<(Body, Vec<Pose>), String> {
+    let src = simucap_motion::import(path).map_err(|e| e.to_string())?;
+    let height = stated_height
+        .filter(|h| *h > 0.0)
+        .or_else(|| src.subject_height())
+        .filter(|h| h.is_finite())
+        .unwrap_or(1.75)
+        .clamp(1.45, 2.05);
+    let body = Body::new(height, 23.0 * height * height);
+    let clip = simucap_motion::retarget(&src, &body, FPS).map_err(|e| e.to_string())?;
+    Ok((body, clip.poses))
+}
 
 /// A clip the source can load.
 #[derive(Clone, Debug, PartialEq)]

@@ -24,8 +24,8 @@ mod split;
 mod stats;
 
 pub use build::{
-    build, sequence_from_poses, BuildOptions, BuildReport, ClipEntry, ClipSource, Failure,
-    LicenceFilter,
+    build, import_retargeted, sequence_from_poses, shared_data_clips, BuildOptions, BuildReport,
+    ClipEntry, ClipSource, Failure, LicenceFilter,
 };
 pub use format::{
     licence_class, read_sequence, write_sequence, Index, Sequence, SequenceMeta, FORMAT_NAME,

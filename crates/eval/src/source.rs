@@ -236,60 +236,23 @@ struct Clip {
 /// The clips of the shared data (duplicates left out), with the origins of `simucap dataset
 /// build` (`motion/<set>/...`).
 fn shared_clips(data: &Path) -> Vec<Clip> {
-    let mut out = Vec::new();
-    for e in simucap_motion::catalog(data) {
-        if e.duplicate_of.is_some() {
-            continue; // the same motion in other units (subject 131 `scaled_*`)
-        }
-        let (name, nc) = match e.licence {
-            simucap_motion::Licence::Permissive(n) => (n, false),
-            simucap_motion::Licence::NonCommercial(n) => (n, true),
-        };
-        let mut licence = name.to_string();
-        if nc && licence_class(&licence) != "non-commercial" {
-            licence.push_str(" [non-commercial]");
-        }
-        let rel = e
-            .path
-            .strip_prefix(data)
-            .unwrap_or(&e.path)
-            .to_string_lossy()
-            .replace('\\', "/");
-        let origin = if rel.starts_with("motion/") {
-            rel
-        } else {
-            format!("motion/{}/{rel}", e.source.folder())
-        };
-        out.push(Clip {
-            origin,
-            path: e.path.clone(),
-            source: e.source.folder().to_string(),
-            licence,
-            activity: e.activity.clone(),
-            subject_height: e.subject_height,
-        });
-    }
+    let mut out: Vec<Clip> = simucap_dataset::shared_data_clips(data)
+        .into_iter()
+        .map(|(e, path)| Clip {
+            origin: e.origin,
+            path,
+            source: e.source,
+            licence: e.licence,
+            activity: e.activity,
+            subject_height: Some(e.subject_height).filter(|h| *h > 0.0),
+        })
+        .collect();
     out.sort_by(|a, b| a.origin.cmp(&b.origin));
     out
 }
 
-/// Import a motion file and retarget it onto a body of the subject's height (stated, else
-/// estimated from the source skeleton, else 1.75 m; clamped to 1.45–2.05 m) at [`FPS`].
-pub fn import_retargeted(
-    path: &Path,
-    stated_height: Option<f32>,
-) -> Result<(Body, Vec<Pose>), String> {
-    let src = simucap_motion::import(path).map_err(|e| e.to_string())?;
-    let height = stated_height
-        .filter(|h| *h > 0.0)
-        .or_else(|| src.subject_height())
-        .filter(|h| h.is_finite())
-        .unwrap_or(1.75)
-        .clamp(1.45, 2.05);
-    let body = Body::new(height, 23.0 * height * height);
-    let clip = simucap_motion::retarget(&src, &body, FPS).map_err(|e| e.to_string())?;
-    Ok((body, clip.poses))
-}
+/// Import a motion file and retarget it as `simucap dataset build` does.
+pub use simucap_dataset::import_retargeted;
 
 /// An evaluation sequence from motion at [`FPS`] on `body`: the dataset's tensors made in memory
 /// (`simucap_dataset::sequence_from_poses`: forward kinematics, clean and noisy synthesised IMU

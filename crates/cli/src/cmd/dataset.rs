@@ -82,39 +82,11 @@ struct MotionSource {
 
 impl MotionSource {
     fn new(data: &Path, performer_minutes: f32) -> MotionSource {
-        let mut entries = Vec::new();
-        for e in simucap_motion::catalog(data) {
-            if e.duplicate_of.is_some() {
-                continue; // the same motion in other units (subject 131 `scaled_*`)
-            }
-            let (name, nc) = match e.licence {
-                simucap_motion::Licence::Permissive(n) => (n, false),
-                simucap_motion::Licence::NonCommercial(n) => (n, true),
-            };
-            let mut licence = name.to_string();
-            if nc && simucap_dataset::licence_class(&licence) != "non-commercial" {
-                licence.push_str(" [non-commercial]");
-            }
-            let rel = e
-                .path
-                .strip_prefix(data)
-                .unwrap_or(&e.path)
-                .to_string_lossy()
-                .replace('\\', "/");
-            let origin = if rel.starts_with("motion/") {
-                rel
-            } else {
-                format!("motion/{}/{rel}", e.source.folder())
-            };
-            let entry = ClipEntry {
-                origin,
-                source: e.source.folder().to_string(),
-                licence,
-                activity: e.activity.clone(),
-                subject_height: e.subject_height.unwrap_or(0.0),
-            };
-            entries.push((entry, Some(e.path.clone())));
-        }
+        let mut entries: Vec<(ClipEntry, Option<PathBuf>)> =
+            simucap_dataset::shared_data_clips(data)
+                .into_iter()
+                .map(|(entry, path)| (entry, Some(path)))
+                .collect();
         // Performer clips of 60 s each, seeds 1000.., heights spread over 1.55–1.95 m.
         let n = (performer_minutes.max(0.0)).ceil() as u64;
         let clips = (0..n)
@@ -144,22 +116,8 @@ impl ClipSource for MotionSource {
         let Some(path) = path else {
             return self.performer.load(entry);
         };
-        let src = simucap_motion::import(path).map_err(|e| e.to_string())?;
-        // Subject height: stated by the set, else estimated from the source skeleton, else 1.75 m;
-        // kept in a plausible adult range.
-        let h = if entry.subject_height > 0.0 {
-            Some(entry.subject_height)
-        } else {
-            src.subject_height()
-        };
-        let height = h
-            .filter(|h| h.is_finite())
-            .unwrap_or(1.75)
-            .clamp(1.45, 2.05);
-        let body = Body::new(height, 23.0 * height * height);
-        let clip = simucap_motion::retarget(&src, &body, FPS).map_err(|e| e.to_string())?;
         let _ = &self.data;
-        Ok((body, clip.poses))
+        simucap_dataset::import_retargeted(path, Some(entry.subject_height))
     }
 }
 
