@@ -18,12 +18,14 @@
 pub use glam::{Quat, Vec3};
 
 mod build;
+pub mod horn;
 mod inertia;
 mod skeleton;
 pub use build::{
     default_sensor_sites, BodyError, FootContacts, Measurements, Proportions, FOOT_LENGTH_RATIO,
     HAND_FOREARM_RATIO, HEEL_FRACTION, PROPORTIONS,
 };
+pub use horn::horn_rotation;
 pub use inertia::{
     DeLevaSegment, DeLevaTable, Sex, DE_LEVA_FEMALE, DE_LEVA_MALE, LEAF_MASS, LEAF_RADIUS,
 };

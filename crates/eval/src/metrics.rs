@@ -111,8 +111,8 @@ impl Similarity {
 }
 
 /// The similarity `(s, R, t)` (proper rotation, no reflection) minimising
-/// `Σ_j ‖s R a_j + t − b_j‖²` (Umeyama 1991; the rotation by Horn's 1987 quaternion method:
-/// the eigenvector of the largest eigenvalue of the 4×4 matrix built from `Σ (a_j − ā)(b_j − b̄)ᵀ`;
+/// `Σ_j ‖s R a_j + t − b_j‖²` (Umeyama 1991; the rotation by Horn's 1987 quaternion method,
+/// [`simucap_body::horn_rotation`] of `Σ (a_j − ā)(b_j − b̄)ᵀ`;
 /// then `s = Σ (b_j − b̄)·R(a_j − ā) / Σ ‖a_j − ā‖²`, `t = b̄ − s R ā`). Degenerate input (all
 /// points of `a` equal) gives `s = 1`, `R = I` and aligns the centroids.
 pub fn procrustes(a: &[DVec3], b: &[DVec3]) -> Similarity {
@@ -146,16 +146,7 @@ pub fn procrustes(a: &[DVec3], b: &[DVec3]) -> Similarity {
             translation: cb - ca,
         };
     }
-    let [[sxx, sxy, sxz], [syx, syy, syz], [szx, szy, szz]] = s;
-    let nmat = [
-        [sxx + syy + szz, syz - szy, szx - sxz, sxy - syx],
-        [syz - szy, sxx - syy - szz, sxy + syx, szx + sxz],
-        [szx - sxz, sxy + syx, -sxx + syy - szz, syz + szy],
-        [sxy - syx, szx + sxz, syz + szy, -sxx - syy + szz],
-    ];
-    let v = largest_eigenvector4(nmat);
-    // Horn's vector is (w, x, y, z).
-    let rotation = DQuat::from_xyzw(v[1], v[2], v[3], v[0]).normalize();
+    let rotation = simucap_body::horn_rotation(s);
     let mut cross = 0.0;
     for k in 0..n {
         cross += (b[k] - cb).dot(rotation * (a[k] - ca));
@@ -166,55 +157,6 @@ pub fn procrustes(a: &[DVec3], b: &[DVec3]) -> Similarity {
         rotation,
         translation: cb - scale * (rotation * ca),
     }
-}
-
-/// Eigenvector of the largest eigenvalue of a symmetric 4×4 matrix (cyclic Jacobi rotations).
-fn largest_eigenvector4(mut a: [[f64; 4]; 4]) -> [f64; 4] {
-    let mut v = [[0.0f64; 4]; 4];
-    for (i, row) in v.iter_mut().enumerate() {
-        row[i] = 1.0;
-    }
-    for _sweep in 0..64 {
-        let off: f64 = (0..4)
-            .flat_map(|p| ((p + 1)..4).map(move |q| (p, q)))
-            .map(|(p, q)| a[p][q] * a[p][q])
-            .sum();
-        let scale: f64 = (0..4).map(|i| a[i][i] * a[i][i]).sum::<f64>() + off;
-        if off <= 1e-30 * scale.max(1e-300) {
-            break;
-        }
-        for p in 0..4 {
-            for q in (p + 1)..4 {
-                if a[p][q].abs() < 1e-300 {
-                    continue;
-                }
-                let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..4 {
-                    let (akp, akq) = (a[k][p], a[k][q]);
-                    a[k][p] = c * akp - s * akq;
-                    a[k][q] = s * akp + c * akq;
-                }
-                for k in 0..4 {
-                    let (apk, aqk) = (a[p][k], a[q][k]);
-                    a[p][k] = c * apk - s * aqk;
-                    a[q][k] = s * apk + c * aqk;
-                }
-                for row in v.iter_mut() {
-                    let (vkp, vkq) = (row[p], row[q]);
-                    row[p] = c * vkp - s * vkq;
-                    row[q] = s * vkp + c * vkq;
-                }
-            }
-        }
-    }
-    let best = (0..4)
-        .max_by(|&i, &j| a[i][i].total_cmp(&a[j][j]))
-        .unwrap_or(0);
-    [v[0][best], v[1][best], v[2][best], v[3][best]]
 }
 
 /// **PA-MPJPE**, mm: per frame, the prediction's 24 joints are aligned to the truth's by the

@@ -11,7 +11,7 @@
 //!    `min_q Σ |ω_meas − q ω_opt q*|²`, solved in closed form by Horn's quaternion method
 //!    (Horn, *Closed-form solution of absolute orientation using unit quaternions*, JOSA A 4(4),
 //!    1987: the eigenvector of the largest eigenvalue of the 4×4 matrix N), with a cyclic
-//!    Jacobi eigensolver (Golub & Van Loan, *Matrix Computations*, 4th ed., ch. 8, Jacobi methods).
+//!    Jacobi eigensolver (`simucap_body::horn`).
 //! 3. **Lever arm** (optional, off by default; `--lever-arm` in the example): the accelerometer
 //!    is not at the optical rigid body's origin; the
 //!    offset `r` (marker frame) enters the synthesised specific force linearly,
@@ -295,23 +295,10 @@ pub fn wahba(pairs: impl Iterator<Item = (Vec3, Vec3)>) -> Quat {
             }
         }
     }
-    let [[sxx, sxy, sxz], [syx, syy, syz], [szx, szy, szz]] = s;
-    let n = [
-        [sxx + syy + szz, syz - szy, szx - sxz, sxy - syx],
-        [syz - szy, sxx - syy - szz, sxy + syx, szx + sxz],
-        [szx - sxz, sxy + syx, -sxx + syy - szz, syz + szy],
-        [sxy - syx, szx + sxz, syz + szy, -sxx - syy + szz],
-    ];
-    let (vals, vecs) = jacobi_eigen4(n);
-    let mut k = 0;
-    for i in 1..4 {
-        if vals[i] > vals[k] {
-            k = i;
-        }
-    }
-    let v = [vecs[0][k], vecs[1][k], vecs[2][k], vecs[3][k]];
-    let q = Quat::from_xyzw(v[1] as f32, v[2] as f32, v[3] as f32, v[0] as f32);
-    normalize_or_identity(q)
+    let q = simucap_body::horn_rotation(s);
+    normalize_or_identity(Quat::from_xyzw(
+        q.x as f32, q.y as f32, q.z as f32, q.w as f32,
+    ))
 }
 
 fn normalize_or_identity(q: Quat) -> Quat {
@@ -321,52 +308,6 @@ fn normalize_or_identity(q: Quat) -> Quat {
     } else {
         Quat::IDENTITY
     }
-}
-
-/// Eigen-decomposition of a symmetric 4×4 matrix by cyclic Jacobi rotations; returns
-/// (eigenvalues, eigenvectors as columns).
-fn jacobi_eigen4(mut a: [[f64; 4]; 4]) -> ([f64; 4], [[f64; 4]; 4]) {
-    let mut v = [[0f64; 4]; 4];
-    for i in 0..4 {
-        v[i][i] = 1.0;
-    }
-    for _sweep in 0..50 {
-        let off: f64 = (0..4)
-            .flat_map(|i| (0..4).filter(move |&j| j != i).map(move |j| (i, j)))
-            .map(|(i, j)| a[i][j] * a[i][j])
-            .sum();
-        if off < 1e-30 {
-            break;
-        }
-        for p in 0..3 {
-            for q in p + 1..4 {
-                if a[p][q].abs() < 1e-300 {
-                    continue;
-                }
-                let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..4 {
-                    let (akp, akq) = (a[k][p], a[k][q]);
-                    a[k][p] = c * akp - s * akq;
-                    a[k][q] = s * akp + c * akq;
-                }
-                for k in 0..4 {
-                    let (apk, aqk) = (a[p][k], a[q][k]);
-                    a[p][k] = c * apk - s * aqk;
-                    a[q][k] = s * apk + c * aqk;
-                }
-                for k in 0..4 {
-                    let (vkp, vkq) = (v[k][p], v[k][q]);
-                    v[k][p] = c * vkp - s * vkq;
-                    v[k][q] = s * vkp + c * vkq;
-                }
-            }
-        }
-    }
-    ([a[0][0], a[1][1], a[2][2], a[3][3]], v)
 }
 
 /// Vector RMSE and mean per-axis Pearson correlation over samples where `mask` is set and both
