@@ -315,6 +315,7 @@ impl ViewerApp {
         }
         let mut new_calibration = None;
         if let Some((raw, workflow)) = &mut self.calibration {
+            workflow.follow_host(self.status.calibration.as_ref());
             for f in raw.drain() {
                 workflow.push(f);
             }

@@ -124,9 +124,25 @@ impl CalibrationWorkflow {
         &self.stage
     }
 
-    /// The calibration in use (the last successful one, or the host's initial one).
+    /// The calibration in use (the last successful one, or the host's).
     pub fn calibration(&self) -> Option<&Calibration> {
         self.calibration.as_ref()
+    }
+
+    /// Follows the host's calibration (`HostStatus::calibration`: e.g. the automatic one the host
+    /// made at the start, after this workflow was built). Ignored while a countdown or collection
+    /// runs, so a run in progress is never changed under the user.
+    pub fn follow_host(&mut self, host: Option<&Calibration>) {
+        let running = matches!(
+            self.stage,
+            CalibrationStage::Countdown { .. } | CalibrationStage::Collecting { .. }
+        );
+        if let (false, Some(c)) = (running, host) {
+            if self.calibration.as_ref() != Some(c) {
+                self.calibration = Some(*c);
+                self.pose = c.pose;
+            }
+        }
     }
 
     /// Live stillness over the last [`WorkflowSettings::feedback_s`] of frames (`None` before
@@ -473,5 +489,33 @@ mod tests {
         w.push(f);
         w.update(0.0);
         assert!(matches!(w.feedback(), Some(Err(e)) if e.contains("not finite")));
+    }
+
+    /// The panel follows the host's calibration when it appears later (the host's automatic
+    /// calibration at the start), but never during a run.
+    #[test]
+    fn follows_the_hosts_calibration_when_idle() {
+        let mut w = CalibrationWorkflow::new(Body::new(1.75, 70.0), settings(), None);
+        w.start(CalibrationTask::Calibrate(CalibrationPose::NPose), 0.0);
+        for f in frames(CalibrationPose::NPose, 0.3, 0.1, 30, 0) {
+            w.push(f);
+        }
+        let _ = w.update(4.0);
+        for f in frames(CalibrationPose::NPose, 0.3, 0.1, 150, 1_000_000) {
+            w.push(f);
+        }
+        let host = w.update(6.5).expect("a calibration");
+        let mut fresh = CalibrationWorkflow::new(Body::new(1.75, 70.0), settings(), None);
+        assert!(fresh.calibration().is_none());
+        fresh.follow_host(None);
+        assert!(fresh.calibration().is_none());
+        fresh.follow_host(Some(&host));
+        assert_eq!(fresh.calibration(), Some(&host));
+        assert_eq!(fresh.pose, CalibrationPose::NPose);
+        // During a countdown the host's calibration does not replace the panel's state.
+        let mut busy = CalibrationWorkflow::new(Body::new(1.75, 70.0), settings(), None);
+        busy.start(CalibrationTask::Calibrate(CalibrationPose::TPose), 0.0);
+        busy.follow_host(Some(&host));
+        assert!(busy.calibration().is_none());
     }
 }

@@ -146,6 +146,9 @@ pub struct HostStatus {
     pub recording: Option<RecordingStatus>,
     /// A message for the status bar (e.g. the host's last error).
     pub message: Option<String>,
+    /// The calibration the host applies now (from a file, its automatic one once done, or the
+    /// last one the UI sent); `None` while it has none. The calibration panel follows it.
+    pub calibration: Option<Calibration>,
 }
 
 /// Host status shared between the host (writer) and the viewer (reader).

@@ -86,6 +86,8 @@ pub fn live_channels(opts: &SessionOpts) -> Result<(LiveFeed, ViewEnd)> {
             frames: 0,
         }),
         message: None,
+        // Filled in by `status()` once the engine has one (file or automatic).
+        calibration: None,
     });
     let body = simucap_body::Body::default();
     Ok((
@@ -214,6 +216,7 @@ impl LiveFeed {
                 .collect();
             debug_assert_eq!(s.sensors.len(), NUM_SENSORS);
             s.message = Some(self.last_error.clone().unwrap_or_else(|| line.to_string()));
+            s.calibration = engine.calibration().copied();
             if let Some(r) = &mut s.recording {
                 r.frames = c.samples;
             }
@@ -351,6 +354,7 @@ pub fn replay(path: &std::path::Path, pipeline: &super::capture::PipelineArgs) -
         ],
         recording: None,
         message: None,
+        calibration: engine.calibration().copied(),
     };
     show_take(
         frames,

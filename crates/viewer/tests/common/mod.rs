@@ -99,6 +99,7 @@ pub fn fixture_status() -> HostStatus {
         ],
         recording: None,
         message: None,
+        calibration: None,
     }
 }
 
