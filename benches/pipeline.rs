@@ -1,7 +1,7 @@
 //! Criterion benches of the per-frame stages, on the replayed clip `simucap bench` uses
 //! (`simucap_cli::cmd::bench::replay`: CMU 131_01 walking with synthesised IMUs, else the built-in
 //! performer): wire decode of one frame, calibrate-apply, the physics step alone (on the clip's own
-//! poses), the TSN window alone, the pipeline step with the nets only (`kinematic`) and the whole
+//! poses), the TSN step alone, the pipeline step with the nets only (`kinematic`) and the whole
 //! configuration (`full`), and decode -> calibrate -> step end to end.
 //!
 //! `cargo bench --bench pipeline` (set `CARGO_TARGET_DIR`). Decode and end to end time each frame
@@ -161,13 +161,13 @@ fn bench(c: &mut Criterion) {
     let manifest = dir.join("full/manifest.json");
     match simucap_nets::Manifest::load(&manifest).and_then(|m| {
         let rt = simucap_nets::runtime(None)?;
-        simucap_nets::WindowRunner::from_manifest(rt, &m, simucap_nets::SessionOptions::default())
+        simucap_nets::TsnRunner::from_manifest(rt, &m, simucap_nets::SessionOptions::default())
     }) {
         Ok(mut tsn) => {
             let feat: Vec<f32> = (0..tsn.features())
                 .map(|i| (i as f32 * 0.37).sin())
                 .collect();
-            c.bench_function("tsn window (push one frame, run)", |b| {
+            c.bench_function("tsn (one frame, key/value cache)", |b| {
                 b.iter(|| black_box(tsn.push(black_box(&feat)).map(|o| o[0]).ok()))
             });
         }

@@ -25,9 +25,10 @@ Per frame (every stage timed with ``time.perf_counter``):
    dense interior-point solver (the Rust side solves the same problem reduced; its tests show the
    reduction is exact), the health guards beyond one relaxed retry and a kinematic fallback
    (speed limits, non-finite input replacement), and the allocation-free workspace.
-4. **tsn**: the causal window (oldest first) of ``[v_old (root velocity of the physics trajectory,
-   m/s, world), free acc / acc_scale (18)]``, zeros + valid 0 before the start, one ONNX run per frame,
-   root integrated with the predicted velocity.
+4. **tsn**: this frame's ``[v_old (root velocity of the physics trajectory, m/s, world), free acc /
+   acc_scale (18)]`` through the one-frame TSN graph with its key/value cache of the last window - 1
+   frames (``OnnxPipeline.tsn_step``; the cache empty at the start), one ONNX run per frame, root
+   integrated with the predicted velocity.
 
 Checks, on the same run: the physics step alone against ``simucap_physics`` on identical inputs
 (``physics_reference.json``: the clip's own poses as the reference, 200 steps; measured agreement
@@ -303,11 +304,7 @@ class Reference:
         self.acc_scale = float(man["layout"]["input"]["acc_scale"])
         self.phys = Physics(desc, inputs["physics"], inputs["contact_points"], inputs["ankle_joints"]) if inputs.get("physics") else None
         self.tsn = man.get("tsn")
-        self.window = None
-        if self.tsn:
-            self.w = int(self.tsn["window"])
-            self.window = np.zeros((self.w, 21), np.float32)
-            self.valid = np.zeros(self.w, np.float32)
+        self.frame = np.zeros(21, np.float32) if self.tsn else None
 
     def reset(self, pose):
         local = np.asarray(pose["local"], dtype=np.float64)
@@ -319,9 +316,8 @@ class Reference:
             self.phys.reset(local, root, np.zeros(3))
         self.root = root.copy()
         self.prev_phys_root = root.copy()
-        if self.window is not None:
-            self.window[:] = 0
-            self.valid[:] = 0
+        if self.frame is not None:
+            self.nets.tsn_reset()
 
     def globals_of(self, local):
         g = [None] * len(self.parents)
@@ -360,14 +356,10 @@ class Reference:
         else:
             phys_root = self.root + jvel[0] / self.fps
         t3 = time.perf_counter()
-        if self.window is not None:
-            v_old = (phys_root - self.prev_phys_root) * self.fps
-            self.window[:-1] = self.window[1:]
-            self.valid[:-1] = self.valid[1:]
-            self.window[-1, :3] = v_old
-            self.window[-1, 3:] = (acc / self.acc_scale).reshape(-1)
-            self.valid[-1] = 1.0
-            rv = np.asarray(self.nets.tsn_step(self.window, self.valid), dtype=np.float64)
+        if self.frame is not None:
+            self.frame[:3] = (phys_root - self.prev_phys_root) * self.fps
+            self.frame[3:] = (acc / self.acc_scale).reshape(-1)
+            rv = np.asarray(self.nets.tsn_step(self.frame), dtype=np.float64)
             # Horizontal translation from the TSN, height from the physics (as the Rust pipeline).
             self.root = np.array([self.root[0] + rv[0] / self.fps, phys_root[1], self.root[2] + rv[2] / self.fps])
         else:
@@ -422,7 +414,7 @@ def main(argv=None):
     cpu_us_per_frame = (time.thread_time() - c_loop) * 1e6 / frames
     rows = []
     for name in names:
-        if name == "physics" and ref.phys is None or name == "tsn" and ref.window is None:
+        if name == "physics" and ref.phys is None or name == "tsn" and ref.frame is None:
             continue
         rows.append({"name": name, **stats(times[name])})
     e2e = {"name": "end_to_end", **stats(times["pipeline_step"])}

@@ -87,6 +87,9 @@ pub struct SequenceResult {
     /// Per frame: root-aligned joint position error, cm.
     #[serde(skip)]
     pub root_aligned_over_time_cm: Vec<f32>,
+    /// Per frame: the root before the TSN (`PoseFrame::physics_root`), world, m.
+    #[serde(skip)]
+    pub physics_root: Vec<Vec3>,
 }
 
 /// One configuration's results.
@@ -177,6 +180,7 @@ pub fn run_sequence(
         contact: Vec::with_capacity(n),
     };
     let mut health = HealthSummary::default();
+    let mut physics_root = Vec::with_capacity(n);
     let mut step_ns = 0u64;
     let mut error = None;
     if let Some(first) = seq.poses.first() {
@@ -205,6 +209,7 @@ pub fn run_sequence(
                 pred.joints.push(f.joints);
                 pred.rotations.push(global_rotations(&f.local));
                 pred.root.push(f.root);
+                physics_root.push(f.physics_root);
                 pred.contact.push(f.contact);
                 health = HealthSummary {
                     held_sensor_samples: f.health.held_sensor_samples,
@@ -249,6 +254,7 @@ pub fn run_sequence(
         scores,
         mpjpe_over_time_mm,
         root_aligned_over_time_cm,
+        physics_root,
     }
 }
 

@@ -121,6 +121,7 @@ fn config_result(name: &str, seqs: &[EvalSequence], lift: f32) -> ConfigResult {
                 })
                 .collect(),
             root_aligned_over_time_cm: vec![1.0; s.frames()],
+            physics_root: pred.root.clone(),
             scores: sc,
         });
     }

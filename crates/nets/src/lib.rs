@@ -8,8 +8,8 @@
 //!   checks every model file against it (names, float32, shapes, sha256) before anything runs.
 //! - [`RecurrentNet`] runs a single-step recurrent graph `x.., h, c -> y.., h_out, c_out` with its
 //!   state kept across frames in double-buffered, preallocated tensors, and its learnable
-//!   initialisation (an init graph run once); [`WindowRunner`] feeds a causal ring buffer of the
-//!   last W frames to a window model (the TSN); [`FeedForwardNet`] runs a stateless per-frame net
+//!   initialisation (an init graph run once); [`TsnRunner`] runs the TSN one frame at a time with
+//!   a ring-buffer key/value cache of the last W - 1 frames; [`FeedForwardNet`] runs a stateless per-frame net
 //!   (manifest kind `mlp`, e.g. the GFE).
 //!
 //! Why `ort` with `load-dynamic`: ort's default features download a prebuilt library at build time,
@@ -27,13 +27,13 @@ pub mod manifest;
 mod model;
 pub mod recurrent;
 mod set;
-pub mod window;
+pub mod tsn;
 
 pub use error::{NetsError, INSTALL_HINT};
 pub use feedforward::FeedForwardNet;
 pub use library::{runtime, runtime_with, FoundLibrary, LibrarySearch, LibrarySource, Runtime};
-pub use manifest::{Dim, Manifest, ModelSpec, NetEntry, TensorSpec, WindowEntry};
+pub use manifest::{CacheSpec, Dim, Manifest, ModelSpec, NetEntry, TensorSpec, TsnEntry};
 pub use model::{Model, Output, SessionOptions};
 pub use recurrent::RecurrentNet;
 pub use set::{ModelSet, Net};
-pub use window::WindowRunner;
+pub use tsn::TsnRunner;

@@ -13,7 +13,9 @@
 //!              "state": {"layers": 2, "hidden": 256, "inputs": ["h", "c"], "outputs": ["h_out", "c_out"]},
 //!              "init": {"file": "vrn_init.onnx", "inputs": [...], "outputs": [...], "sha256": "..."}
 //!                   /* or {"zeros": true} */ }],
-//!   "tsn": { "file": "tsn.onnx", "window": 40, "inputs": [window, valid], "outputs": [root_vel] } }
+//!   "tsn": { "kind": "kv_cache", "file": "tsn.onnx", "window": 40,
+//!            "cache": {"layers": 4, "heads": 8, "head_dim": 16, "slots": 39},
+//!            "inputs": [frame, kv, age, valid], "outputs": [root_vel, kv_new] } }
 //! ```
 //!
 //! Dimensions are integers or names. `batch` is always 1 at run time; `layers` and `hidden` are
@@ -201,26 +203,46 @@ impl NetEntry {
     }
 }
 
-/// `tsn`: the windowed model.
+/// `tsn.cache`: the key/value cache the one-frame TSN graph reads and extends.
+#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
+pub struct CacheSpec {
+    pub layers: i64,
+    pub heads: i64,
+    pub head_dim: i64,
+    /// Frames held: the window minus the current frame.
+    pub slots: i64,
+}
+
+/// The kind of `tsn` entry this runtime runs.
+pub const TSN_KIND: &str = "kv_cache";
+
+/// `tsn`: the trajectory scale network as a one-frame graph with a key/value cache
+/// (`frame, kv, age, valid -> root_vel, kv_new`; see [`crate::tsn`]).
 #[derive(Clone, Debug, PartialEq, Deserialize)]
-pub struct WindowEntry {
+pub struct TsnEntry {
     #[serde(default)]
     pub name: Option<String>,
+    /// Must be [`TSN_KIND`].
+    #[serde(default)]
+    pub kind: String,
     pub file: String,
+    /// Frames a query attends to (itself and `cache.slots` before it).
     pub window: i64,
+    #[serde(default)]
+    pub cache: Option<CacheSpec>,
     pub inputs: Vec<TensorSpec>,
     pub outputs: Vec<TensorSpec>,
     #[serde(default)]
     pub sha256: Option<String>,
 }
 
-impl WindowEntry {
-    /// The window graph's interface.
+impl TsnEntry {
+    /// The graph's interface as the manifest states it.
     pub fn spec(&self) -> ModelSpec {
         ModelSpec {
             inputs: self.inputs.clone(),
             outputs: self.outputs.clone(),
-            dims: vec![("window".to_string(), self.window)],
+            dims: Vec::new(),
         }
     }
 }
@@ -238,7 +260,7 @@ pub struct Manifest {
     pub evaluation_order: Vec<String>,
     pub nets: Vec<NetEntry>,
     #[serde(default)]
-    pub tsn: Option<WindowEntry>,
+    pub tsn: Option<TsnEntry>,
     /// Input layout and normalisation constants (interpreted by the pipeline).
     #[serde(default)]
     pub layout: serde_json::Value,
@@ -297,6 +319,24 @@ impl Manifest {
                             n.name
                         )))
                     }
+                }
+            }
+        }
+        if let Some(t) = &m.tsn {
+            if t.kind != TSN_KIND {
+                return Err(err(format!(
+                    "tsn has kind {:?}; this runtime runs the one-frame TSN with a key/value cache (kind {TSN_KIND:?}): \
+                     re-export the model with models/training (simucap_train)",
+                    t.kind
+                )));
+            }
+            match &t.cache {
+                Some(c) if c.slots == t.window - 1 && c.slots > 0 && c.layers > 0 && c.heads > 0 && c.head_dim > 0 => {}
+                _ => {
+                    return Err(err(format!(
+                        "tsn needs a cache {{layers, heads, head_dim, slots}} with slots = window - 1 = {}, positive sizes",
+                        t.window - 1
+                    )))
                 }
             }
         }

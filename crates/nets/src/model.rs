@@ -177,7 +177,7 @@ pub struct Output {
 impl Model {
     /// Runs the model once on `(name, shape, data)` inputs and returns every output, in the model's
     /// output order. Allocates (inputs are copied, outputs are owned): for one-off runs (init nets,
-    /// tools, tests); the per-frame runners are [`crate::RecurrentNet`] and [`crate::WindowRunner`].
+    /// tools, tests); the per-frame runners are [`crate::RecurrentNet`] and [`crate::TsnRunner`].
     pub fn run(&mut self, inputs: &[(&str, &[i64], &[f32])]) -> Result<Vec<Output>, NetsError> {
         let context = format!("running {}", self.path.display());
         let mut values: Vec<(String, ort::session::SessionInputValue<'static>)> = Vec::new();

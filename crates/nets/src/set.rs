@@ -5,7 +5,7 @@ use crate::library::Runtime;
 use crate::manifest::Manifest;
 use crate::model::SessionOptions;
 use crate::recurrent::RecurrentNet;
-use crate::window::WindowRunner;
+use crate::tsn::TsnRunner;
 
 /// One net of a [`ModelSet`].
 #[derive(Debug)]
@@ -32,8 +32,8 @@ impl Net {
 pub struct ModelSet {
     /// In the manifest's `evaluation_order` (then any net it does not list, in file order).
     pub nets: Vec<Net>,
-    /// The window model, when the configuration has one.
-    pub tsn: Option<WindowRunner>,
+    /// The TSN, when the configuration has one.
+    pub tsn: Option<TsnRunner>,
 }
 
 impl ModelSet {
@@ -63,7 +63,7 @@ impl ModelSet {
             });
         }
         let tsn = match manifest.tsn {
-            Some(_) => Some(WindowRunner::from_manifest(rt, manifest, options)?),
+            Some(_) => Some(TsnRunner::from_manifest(rt, manifest, options)?),
             None => None,
         };
         Ok(ModelSet { nets, tsn })

@@ -1,4 +1,4 @@
-//! Heap allocations per steady-state step of `RecurrentNet` and `WindowRunner`, counted by a global
+//! Heap allocations per steady-state step of `RecurrentNet` and `TsnRunner`, counted by a global
 //! allocator wrapper (this test binary only). Counts only Rust-heap allocations: ONNX Runtime's own
 //! C++ allocations inside its kernels are not visible here.
 //!
@@ -9,7 +9,7 @@
 #![allow(unsafe_code)] // a counting GlobalAlloc needs `unsafe impl`; test-only.
 mod common;
 
-use simucap_nets::{Manifest, RecurrentNet, SessionOptions, WindowRunner};
+use simucap_nets::{Manifest, RecurrentNet, SessionOptions, TsnRunner};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -67,7 +67,7 @@ fn steady_state_allocations_per_step() {
     assert_eq!(a300, 3 * a100, "allocations must be a constant per step");
     assert!(per_step <= 16.0, "{per_step} allocations per step");
 
-    let mut win = WindowRunner::from_manifest(rt, &m, SessionOptions::default()).unwrap();
+    let mut win = TsnRunner::from_manifest(rt, &m, SessionOptions::default()).unwrap();
     let frame = [0.5f32, -0.5];
     for _ in 0..10 {
         win.push(&frame).unwrap();
@@ -78,7 +78,7 @@ fn steady_state_allocations_per_step() {
         }
     });
     println!(
-        "WindowRunner::push: {:.2} Rust heap allocations per push",
+        "TsnRunner::push: {:.2} Rust heap allocations per push",
         w as f64 / 100.0
     );
     assert!(w as f64 / 100.0 <= 16.0);

@@ -9,7 +9,7 @@ mod common;
 use common::{fixtures, floats, json, max_abs_diff, runtime_or_skip};
 use simucap_nets::{
     Dim, FeedForwardNet, Manifest, Model, ModelSet, ModelSpec, Net, NetsError, RecurrentNet,
-    SessionOptions, TensorSpec, WindowRunner,
+    SessionOptions, TensorSpec, TsnRunner,
 };
 use std::path::Path;
 
@@ -189,57 +189,89 @@ fn wrong_input_is_an_error_and_leaves_the_state_alone() {
     assert_eq!(net.hidden(), h.as_slice());
 }
 
-/// `window_linear.onnx`: `root_vel = flatten(window * valid) @ M + b`, with
-/// `M[k, o] = ((7k + 3o) % 11 - 5) / 10`, `b[o] = o / 4` (make_fixtures.py) — redone here.
+/// `tsn_cache_linear.onnx` (make_fixtures.py): `kv_new[r] = frame * (r + 1) / 4` for the cache row
+/// `r = (2 layer + kv) heads + head`, and `root_vel = frame @ M + flatten(sum_s valid/age * kv[.., s, ..]) @ N + b`
+/// — redone here from the frames themselves, so the ring placement (row stride over slots), the
+/// ages (1 for the previous frame, up to the slot count), empty slots and `reset` are all checked.
 #[test]
-fn window_runner_is_causal_and_matches_the_linear_maths() {
-    let Some(rt) = runtime_or_skip("window_runner_is_causal_and_matches_the_linear_maths") else {
+fn tsn_runner_keeps_its_key_value_cache_exactly() {
+    let Some(rt) = runtime_or_skip("tsn_runner_keeps_its_key_value_cache_exactly") else {
         return;
     };
-    let mut win = WindowRunner::from_manifest(rt, &manifest(), SessionOptions::default()).unwrap();
-    let (w, f) = (win.window_len(), win.features());
+    let mut tsn = TsnRunner::from_manifest(rt, &manifest(), SessionOptions::default()).unwrap();
+    let (w, f) = (tsn.window_len(), tsn.features());
     assert_eq!((w, f), (5, 2));
+    let c = tsn.cache().clone();
+    let (rows, slots) = ((c.layers * 2 * c.heads) as usize, c.slots as usize);
+    assert_eq!((rows, slots, c.head_dim as usize), (8, 4, 2));
     let frame = |t: usize| [t as f32 * 0.5 + 1.0, (t as f32 * 0.7).sin()];
     let expected = |t: usize, start: usize| -> [f32; 3] {
-        // Frames max(start, t-W+1)..=t, oldest at slot W - count.
         let mut out = [0.0f32, 0.25, 0.5];
-        let first = (t + 1).saturating_sub(w).max(start);
-        let count = t + 1 - first;
-        for (j, tt) in (first..=t).enumerate() {
-            let slot = w - count + j;
-            for (fi, v) in frame(tt).iter().enumerate() {
-                let k = slot * f + fi;
-                for (o, acc) in out.iter_mut().enumerate() {
-                    let m = (((7 * k + 3 * o) % 11) as f32 - 5.0) / 10.0;
-                    *acc += v * m;
+        for (o, acc) in out.iter_mut().enumerate() {
+            for (d, v) in frame(t).iter().enumerate() {
+                *acc += v * ((((7 * d + 3 * o) % 11) as f32 - 5.0) / 10.0);
+            }
+        }
+        // Frames t-1 .. t-slots (not before `start`), weight 1 / age.
+        for age in 1..=slots {
+            if t < start + age {
+                break;
+            }
+            let fr = frame(t - age);
+            for r in 0..rows {
+                for (d, v) in fr.iter().enumerate() {
+                    let k = r * f + d;
+                    let cached = v * (r as f32 + 1.0) / 4.0;
+                    for (o, acc) in out.iter_mut().enumerate() {
+                        *acc += cached / age as f32 * ((((5 * k + 3 * o) % 7) as f32 - 3.0) / 10.0);
+                    }
                 }
             }
         }
         out
     };
-    for t in 0..12 {
-        let out = win.push(&frame(t)).unwrap().to_vec();
+    for t in 0..13 {
+        let out = tsn.push(&frame(t)).unwrap().to_vec();
         let want = expected(t, 0);
         assert!(
             max_abs_diff(&out, &want) < 1e-5,
             "t={t}: {out:?} vs {want:?}"
         );
-        assert_eq!(win.filled(), (t + 1).min(w));
+        assert_eq!(tsn.filled(), (t + 1).min(w));
+        assert_eq!(tsn.output(), out.as_slice());
     }
-    win.reset();
-    assert_eq!(win.filled(), 0);
-    for t in 20..23 {
-        let out = win.push(&frame(t)).unwrap().to_vec();
+    tsn.reset();
+    assert_eq!(tsn.filled(), 0);
+    for t in 20..27 {
+        let out = tsn.push(&frame(t)).unwrap().to_vec();
         let want = expected(t, 20);
         assert!(
             max_abs_diff(&out, &want) < 1e-5,
             "after reset t={t}: {out:?} vs {want:?}"
         );
     }
+    // A wrong-length frame is an error and leaves the cache as it was.
+    let before = expected(27, 20);
     assert!(matches!(
-        win.push(&[1.0]),
+        tsn.push(&[1.0]),
         Err(NetsError::InputLength { .. })
     ));
+    let out = tsn.push(&frame(27)).unwrap().to_vec();
+    assert!(max_abs_diff(&out, &before) < 1e-5, "{out:?} vs {before:?}");
+}
+
+/// A TSN entry of the old whole-window kind (or without a cache) is one clear manifest error.
+#[test]
+fn tsn_entry_of_another_kind_is_a_clear_error() {
+    let text = std::fs::read_to_string(fixtures().join("manifest.json")).unwrap();
+    let mut j: serde_json::Value = serde_json::from_str(&text).unwrap();
+    j["tsn"]["kind"] = serde_json::json!("window");
+    let err = Manifest::parse(&j.to_string(), Path::new("m.json")).unwrap_err();
+    assert!(err.to_string().contains("key/value cache"), "{err}");
+    j["tsn"]["kind"] = serde_json::json!("kv_cache");
+    j["tsn"]["cache"]["slots"] = serde_json::json!(7);
+    let err = Manifest::parse(&j.to_string(), Path::new("m.json")).unwrap_err();
+    assert!(err.to_string().contains("slots = window - 1 = 4"), "{err}");
 }
 
 #[test]
@@ -506,7 +538,7 @@ fn model_set_loads_everything_at_start() {
     )
     .unwrap_err();
     assert!(
-        err.to_string().contains("window_linear.onnx is missing"),
+        err.to_string().contains("tsn_cache_linear.onnx is missing"),
         "{err}"
     );
 }

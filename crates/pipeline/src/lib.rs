@@ -32,7 +32,7 @@
 //!    - `old`: PIP-style nets → [`simucap_physics::PhysicsOptimiser`] (dual PD + contact QP) with
 //!      the decoded pose, world joint velocities and contacts; the output is the simulated pose
 //!      and root, with the contact forces summed per foot.
-//!    - `old_tsn`, `full`: as `old`, then the TSN ([`simucap_nets::WindowRunner`], causal window):
+//!    - `old_tsn`, `full`: as `old`, then the TSN ([`simucap_nets::TsnRunner`], causal, one frame per step with a key/value cache):
 //!      per frame the features of `data.tsn_features` — the physics root velocity
 //!      `(p(t) − p(t−1)) · fps` (world, m/s) and the six world accelerations / acc_scale — and its
 //!      output, the corrected root velocity, integrated `p(t) = p(t−1) + v / fps` into the output
@@ -240,6 +240,10 @@ pub struct PoseFrame {
     pub joints: [Vec3; NUM_JOINTS],
     /// Root translation (global).
     pub root: Vec3,
+    /// The root before the TSN: the physics optimiser's (`old`, `old_tsn`, `full`) or the
+    /// foot-locked kinematic one (`kinematic`); equal to `root` without a TSN. The TSN's input
+    /// trajectory (its velocity is `(physics_root(t) − physics_root(t−1)) · fps`).
+    pub physics_root: Vec3,
     /// The networks' (pre-physics) pose, for the viewer's ghost.
     pub kinematic_local: [Quat; NUM_JOINTS],
     /// Foot contact probabilities `[left, right]`.

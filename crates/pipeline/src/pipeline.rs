@@ -10,7 +10,7 @@ use glam::{Quat, Vec3};
 use simucap_body::{
     forward_kinematics, Body, FootContacts, Joint, Pose, Sensor, NUM_JOINTS, NUM_SENSORS, PARENTS,
 };
-use simucap_nets::{Dim, Manifest, ModelSet, Net, SessionOptions, TensorSpec, WindowRunner};
+use simucap_nets::{Dim, Manifest, ModelSet, Net, SessionOptions, TensorSpec, TsnRunner};
 use simucap_physics::{
     Foot, KinematicFrame, PhysicsConfig, PhysicsOptimiser, StepStatus, NUM_CONTACT_POINTS,
 };
@@ -41,7 +41,7 @@ pub struct Pipeline {
     manifest_version: String,
     nets: Vec<Net>,
     plans: Vec<NetPlan>,
-    tsn: Option<WindowRunner>,
+    tsn: Option<TsnRunner>,
     physics: Option<PhysicsOptimiser>,
     /// Foot of each physics contact point (0 left, 1 right).
     point_foot: [usize; NUM_CONTACT_POINTS],
@@ -313,6 +313,7 @@ impl Pipeline {
             local: start.local,
             joints: g.positions,
             root: start.root,
+            physics_root: start.root,
             kinematic_local: start.local,
             contact: [1.0, 1.0],
             contact_force: [Vec3::ZERO; 2],
@@ -424,6 +425,7 @@ impl Pipeline {
             local: initial.local,
             joints: g.positions,
             root: initial.root,
+            physics_root: initial.root,
             kinematic_local: initial.local,
             contact: [1.0, 1.0],
             contact_force: [Vec3::ZERO; 2],
@@ -464,6 +466,7 @@ impl Pipeline {
         let mut local = kin_local;
         let mut contact_force = [Vec3::ZERO; 2];
         let root;
+        let pre_tsn_root;
         let mut t_tsn = 0u64;
         if let Some(physics) = self.physics.as_mut() {
             let frame = KinematicFrame {
@@ -518,6 +521,7 @@ impl Pipeline {
                 root = phys_root;
             }
             self.prev_physics_root = phys_root;
+            pre_tsn_root = phys_root;
             t_tsn = t3.elapsed().as_nanos() as u64;
         } else {
             let rel = forward_kinematics(
@@ -544,6 +548,7 @@ impl Pipeline {
                 self.foot_lock.root.y = -lowest;
             }
             root = self.foot_lock.root;
+            pre_tsn_root = root;
         }
         let t4 = Instant::now();
         let g = forward_kinematics(&self.body, &Pose { local, root });
@@ -554,6 +559,7 @@ impl Pipeline {
             self.out.local = local;
             self.out.joints = g.positions;
             self.out.root = root;
+            self.out.physics_root = pre_tsn_root;
             self.out.contact_force = contact_force;
         } else {
             // Hold the previous output (counted).

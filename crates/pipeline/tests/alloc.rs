@@ -43,7 +43,7 @@ fn count(mut f: impl FnMut()) -> usize {
 }
 
 /// `ort`'s allocations per bound output of a `run_binding` (simucap_nets' tests/alloc.rs measures
-/// 6 for a recurrent net with 3 bound outputs, 2 for a window model with 1).
+/// 6 for a recurrent net with 3 bound outputs, 4 for the TSN with 2).
 const ORT_PER_OUTPUT: usize = 2;
 const STEPS: usize = 200;
 
@@ -84,14 +84,15 @@ fn steady_state_allocations_per_step() {
         .unwrap();
         let m: serde_json::Value = serde_json::from_str(&text).unwrap();
         let nets = m["nets"].as_array().unwrap();
-        // Bound outputs per frame: each net's outputs (+ h_out, c_out when recurrent), + the TSN's.
+        // Bound outputs per frame: each net's outputs (+ h_out, c_out when recurrent), + the TSN's
+        // (root_vel, kv_new).
         let outputs: usize = nets
             .iter()
             .map(|n| {
                 n["outputs"].as_array().unwrap().len() + 2 * usize::from(n["state"].is_object())
             })
             .sum::<usize>()
-            + usize::from(config.has_tsn());
+            + 2 * usize::from(config.has_tsn());
         let runs = nets.len() + usize::from(config.has_tsn());
         let frames = &take.frames;
         for (k, f) in frames.iter().enumerate().take(30) {

@@ -8,7 +8,7 @@ mod common;
 
 use common::{max_abs_diff, Golden};
 use simucap_body::{Body, Pose};
-use simucap_nets::{Manifest, SessionOptions, WindowRunner};
+use simucap_nets::{Manifest, SessionOptions, TsnRunner};
 use simucap_pipeline::{Config, TSN_FEATURES};
 
 const TOL: f32 = 1e-4;
@@ -139,7 +139,7 @@ fn tsn_parity(config: Config) {
             .join("manifest.json"),
     )
     .unwrap();
-    let mut tsn = WindowRunner::from_manifest(rt, &m, SessionOptions::default()).unwrap();
+    let mut tsn = TsnRunner::from_manifest(rt, &m, SessionOptions::default()).unwrap();
     assert_eq!(tsn.features(), TSN_FEATURES);
     let mut worst = 0.0f32;
     for t in 0..golden.frames() {

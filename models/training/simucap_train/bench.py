@@ -2,7 +2,7 @@
 
 - ``python -m simucap_train.bench MODEL_DIR [--frames N]``: per-frame ONNX Runtime latency of an
   exported model folder, one thread: median and 90th percentile of each graph's ``run`` (state fed
-  back), of a whole frame (every net in order) and of one TSN window.
+  back), of a whole frame (every net in order) and of the TSN's one-frame step (key/value cache).
 - ``python -m simucap_train.bench --train-step --config full [--hidden H] [--tsn-width W]
   [--batch B] [--window T] [--steps N]``: seconds per Adam step of the networks (random inputs of
   the real shapes, so no dataset is needed) and of the TSN (B windows of its length), current
@@ -68,7 +68,7 @@ def train_step(a) -> int:
     if cfg.tsn is not None:
         tsn = TSN(cfg.tsn)
         topt = torch.optim.Adam(tsn.parameters(), 1e-4)
-        w = cfg.tsn.window
+        w = 3 * cfg.tsn.window  # training clips: 3 windows (train.train_tsn)
         feats, target, mask = torch.randn(b, w, 21, generator=g), torch.randn(b, w, 3, generator=g), torch.ones(b, w)
 
         def tstep():
@@ -136,15 +136,14 @@ def main(argv=None) -> int:
         print(f"  {k:14s} {fmt(v)}")
     print(f"  {'frame (nets)':14s} {fmt(frame)}")
     if pipe.tsn is not None:
-        w = m["tsn"]["window"]
-        win = rng.normal(size=(w, 21)).astype(np.float32)
-        valid = np.ones(w, np.float32)
+        pipe.tsn_reset()
         ts = []
-        for _ in range(max(30, a.frames // 5)):
+        for _ in range(a.frames):
+            f = rng.normal(size=21).astype(np.float32)
             s = time.perf_counter()
-            pipe.tsn_step(win, valid)
+            pipe.tsn_step(f)
             ts.append(time.perf_counter() - s)
-        print(f"  {'tsn (window)':14s} {fmt(ts)}  (d_model {m['tsn']['spec']['d_model']}, window {w})")
+        print(f"  {'tsn (frame)':14s} {fmt(ts)}  (d_model {m['tsn']['spec']['d_model']}, window {m['tsn']['window']}, key/value cache)")
     return 0
 
 

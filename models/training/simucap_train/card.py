@@ -87,13 +87,15 @@ def evaluate(folder: str, ds: Dataset, split: str, licence: str) -> dict:
         tsn.load_state_dict(w["tsn"])
         tsn.eval()
         try:
-            tsn_clips = D.attach_physics(ds, clips)
+            tsn_clips = D.attach_physics(ds, clips, (log.get("tsn") or {}).get("physics_folder", "physics"))
         except Exception as e:  # noqa: BLE001 - reported, not fatal for the card
             out["tsn_error"] = str(e)
         else:
             se, se_in, speed, speed_in, n = 0.0, 0.0, 0.0, 0.0, 0.0
             with torch.no_grad():
-                for b in D.TsnSampler(tsn_clips, cfg.tsn.window, seed=0).fixed(seed=0):
+                # Clips of the training clip length (train.train_tsn: 3 windows unless told otherwise).
+                length = (log.get("tsn") or {}).get("clip_length") or 3 * cfg.tsn.window
+                for b in D.TsnSampler(tsn_clips, length, seed=0).fixed(seed=0):
                     t = to_torch(b, "cpu")
                     pred = tsn(t["feats"], t["mask"], all_tokens=True)
                     m = t["mask"]

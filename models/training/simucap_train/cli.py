@@ -50,6 +50,14 @@ def parse(argv=None) -> argparse.Namespace:
     p.add_argument("--nets-from", help="take the (non-TSN) networks from this trained model folder's weights.pt instead of training them "
                    "(same network specs required; e.g. full = kinematic's nets + a TSN)")
     p.add_argument("--tsn-from", help="take the TSN from this trained model folder's weights.pt instead of training it")
+    p.add_argument("--tsn-init", help="start the TSN's training from this trained model folder's TSN weights (fine-tuning; "
+                   "same TSN spec required) instead of a random initialisation")
+    p.add_argument("--tsn-physics", default="physics", metavar="FOLDER",
+                   help="with --tsn-source physics: the physics folder under DATA (default 'physics', driven by perturbed ground "
+                        "truth; 'physics-<config>' from `simucap dataset physics --models DIR --config <config>` is the "
+                        "trajectory the pipeline really feeds the TSN)")
+    p.add_argument("--tsn-clip-length", type=int, help="frames per TSN training clip (default: 3 windows; every frame a target, "
+                   "so clips longer than the window train the sliding-window attention across window boundaries)")
     p.add_argument("--tsn-source", choices=("physics", "proxy"), default="physics",
                    help="TSN input trajectory: 'physics' = DATA/physics/ from `simucap dataset physics` (our Rust physics optimiser), "
                    "'proxy' = a kinematic proxy (scaled true velocity; tests only)")
@@ -147,7 +155,8 @@ def main(argv=None) -> int:
     opts = TrainOptions(seed=a.seed, epochs=a.epochs, patience=a.patience, batch=a.batch, lr=a.lr,
                         window=a.window, device=a.device, max_batches=a.max_batches,
                         budget_s=None if a.budget_minutes is None else a.budget_minutes * 60,
-                        tsn_budget_s=None if a.tsn_budget_minutes is None else a.tsn_budget_minutes * 60)
+                        tsn_budget_s=None if a.tsn_budget_minutes is None else a.tsn_budget_minutes * 60,
+                        tsn_clip_length=a.tsn_clip_length)
     t1 = time.perf_counter()
     try:
         if a.nets_from:
@@ -163,12 +172,22 @@ def main(argv=None) -> int:
             else:
                 tsn_train, tsn_val = train_clips, val_clips
                 if a.tsn_source == "physics":
-                    tsn_train, tsn_val = D.attach_physics(ds, train_clips), D.attach_physics(ds, val_clips)
+                    tsn_train, tsn_val = D.attach_physics(ds, train_clips, a.tsn_physics), D.attach_physics(ds, val_clips, a.tsn_physics)
                     log(f"TSN on physics trajectories: {len(tsn_train)} of {len(train_clips)} training and {len(tsn_val)} of "
                         f"{len(val_clips)} validation sequences (the others' physics runs diverged)")
                     if not tsn_train or not tsn_val:
                         raise ValueError("no usable physics trajectories for the TSN")
-                tsn, tsn_hist = train_tsn(cfg, tsn_train, tsn_val, opts, d, log)
+                init = None
+                if a.tsn_init:
+                    init, _ = load_tsn(cfg, a.tsn_init)
+                    log(f"TSN training starts from {a.tsn_init}'s TSN")
+                tsn, tsn_hist = train_tsn(cfg, tsn_train, tsn_val, opts, d, log, init=init)
+                if a.tsn_init:
+                    tsn_hist["initialised_from"] = os.path.abspath(a.tsn_init)
+                if a.tsn_source == "physics":
+                    tsn_hist["physics_folder"] = a.tsn_physics
+                    with open(os.path.join(a.data, a.tsn_physics, "index.json"), encoding="utf-8") as f:
+                        tsn_hist["trajectory"] = "physics: " + json.load(f).get("description", "")
     except (DatasetError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -88,9 +88,10 @@ def load_clips(ds: Dataset, metas: List[dict]) -> List[Clip]:
     return [Clip(ds.load(m), m) for m in metas]
 
 
-def physics_file(ds: Dataset, meta: dict) -> str:
-    """Where ``simucap dataset physics`` wrote a sequence's physics trajectory."""
-    return os.path.join(ds.root, "physics", os.path.basename(meta["file"]))
+def physics_file(ds: Dataset, meta: dict, folder: str = "physics") -> str:
+    """Where ``simucap dataset physics`` wrote a sequence's physics trajectory (``folder``:
+    ``physics`` for the perturbed-ground-truth driver, ``physics-<config>`` for ``--models``)."""
+    return os.path.join(ds.root, folder, os.path.basename(meta["file"]))
 
 
 #: Sequences whose physics run diverged are left out of the TSN's samples: any state reset of
@@ -98,15 +99,15 @@ def physics_file(ds: Dataset, meta: dict) -> str:
 PHYSICS_MAX_RMS_VEL_ERROR = 2.0
 
 
-def attach_physics(ds: Dataset, clips: List[Clip]) -> List[Clip]:
-    """Reads every clip's physics root velocity (``DATA/physics/``, crates/dataset/FORMAT.md) and
+def attach_physics(ds: Dataset, clips: List[Clip], folder: str = "physics") -> List[Clip]:
+    """Reads every clip's physics root velocity (``DATA/<folder>/``, crates/dataset/FORMAT.md) and
     returns the clips usable for the TSN: those whose physics run did not diverge (index.json's
     per-sequence health and metrics; see :data:`PHYSICS_MAX_RMS_VEL_ERROR`)."""
     import json
 
     from safetensors.numpy import load_file
 
-    index_path = os.path.join(ds.root, "physics", "index.json")
+    index_path = os.path.join(ds.root, folder, "index.json")
     if not os.path.exists(index_path):
         raise DatasetError(f"{index_path}: no physics trajectories; run `simucap dataset physics --data {ds.root}` first "
                            "(or train the TSN with --tsn-source proxy)")
@@ -118,7 +119,7 @@ def attach_physics(ds: Dataset, clips: List[Clip]) -> List[Clip]:
     usable = []
     for clip in clips:
         name = os.path.basename(clip.meta["file"])
-        path = physics_file(ds, clip.meta)
+        path = physics_file(ds, clip.meta, folder)
         if name not in entries or not os.path.exists(path):
             raise DatasetError(f"{path}: no physics trajectory; run `simucap dataset physics --data {ds.root}` first "
                                "(or train the TSN with --tsn-source proxy)")
@@ -319,15 +320,3 @@ def _collate_tsn(samples) -> Dict[str, np.ndarray]:
         n = len(s["feats"])
         feats[i, :n], target[i, :n], mask[i, :n] = s["feats"], s["target"], 1.0
     return {"feats": feats, "target": target, "mask": mask}
-
-
-def tsn_windows(feats: np.ndarray, window: int) -> Tuple[np.ndarray, np.ndarray]:
-    """Whole-clip features ``[T, 21]`` -> per frame t the exported TSN's inputs: ``window [T, W, 21]``
-    (frames t-W+1..t, oldest first, zero before the clip start) and ``valid [T, W]``. This is what
-    the runtime feeds the TSN each frame."""
-    t = len(feats)
-    pad = np.concatenate([np.zeros((window - 1, feats.shape[1]), dtype=feats.dtype), feats])
-    valid_pad = np.concatenate([np.zeros(window - 1, dtype=np.float32), np.ones(t, dtype=np.float32)])
-    idx = np.arange(t)[:, None] + np.arange(window)[None, :]
-    return pad[idx], valid_pad[idx]
-

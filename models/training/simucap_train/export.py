@@ -6,7 +6,9 @@ hidden]``), outputs = its named outputs + ``h_out``, ``c_out``. The caller feeds
 back as the next frame's ``h``/``c``. The learnable initialisation is a separate graph
 ``<net>_init.onnx`` (init inputs -> ``h``, ``c``), run once at the calibrated start; a net without one
 starts from zeros (the manifest says which). Input subsets (a region's sensors) are selected inside
-the graphs, so the runtime feeds whole named tensors. The TSN graph takes its window as input.
+the graphs, so the runtime feeds whole named tensors. The TSN is exported in its one-frame form
+(:class:`nets.TsnStep`): this frame's features and a key/value cache of the previous window - 1
+frames in, the velocity and this frame's keys and values out; the caller keeps the cache (a ring).
 
 Exporter: by default torch's TorchScript-based exporter (``dynamo=False``; deprecated, but one graph
 exported in about 1 s here against about 11 s with dynamo): it maps ``nn.LSTM`` onto the ONNX ``LSTM`` operator (gate order converted by
@@ -29,7 +31,7 @@ from torch import nn
 from . import __version__
 from . import layout as L
 from .config import Config, NetSpec
-from .nets import TSN, TSN_FEATURES, SimuCap, count_parameters
+from .nets import TSN, TSN_FEATURES, SimuCap, TsnStep, count_parameters
 
 OPSET = 17
 MANIFEST_FORMAT = "simucap-models"
@@ -178,23 +180,40 @@ def export_all(model: SimuCap, tsn: Optional[TSN], cfg: Config, out_dir: str, tr
     tsn_entry = None
     if tsn is not None:
         tsn = tsn.cpu().eval()
-        w = tsn.spec.window
+        sp = tsn.spec
+        w, slots, dk = sp.window, sp.window - 1, sp.d_model // sp.heads
+        kv_shape = [sp.layers, 2, sp.heads, slots, dk]
         path = os.path.join(out_dir, "tsn.onnx")
-        _export(tsn, [torch.zeros(1, w, TSN_FEATURES), torch.ones(1, w)], path, ["window", "valid"], ["root_vel"],
-                {"window": {0: "batch"}, "valid": {0: "batch"}, "root_vel": {0: "batch"}}, exporter)
+        _export(TsnStep(tsn), [torch.zeros(1, TSN_FEATURES), torch.zeros(*kv_shape), torch.arange(1, slots + 1).float(),
+                               torch.zeros(slots)], path, ["frame", "kv", "age", "valid"], ["root_vel", "kv_new"], {}, exporter)
         tsn_entry = {
-            "name": "tsn", "file": "tsn.onnx", "window": w, "parameters": count_parameters(tsn),
+            "name": "tsn", "kind": "kv_cache", "file": "tsn.onnx", "window": w, "parameters": count_parameters(tsn),
+            "cache": {"layers": sp.layers, "heads": sp.heads, "head_dim": dk, "slots": slots,
+                      "note": "kv holds the keys and values of the last `slots` frames, one slot each, in any order; after a step "
+                              "write kv_new into the slot of the oldest frame (a ring), set its age to 0 and valid to 1, "
+                              "then add 1 to every age before the next step"},
             "inputs": [
-                {"name": "window", "shape": ["batch", w, TSN_FEATURES], "dtype": "float32",
-                 "meaning": "frames t-W+1..t oldest first; per frame [v_old (3, m/s, world: (p(k)-p(k-1))*fps "
-                            "of the physics trajectory), free acc of the 6 sensors / acc_scale (18, world)]; zeros before the start"},
-                {"name": "valid", "shape": ["batch", w], "dtype": "float32",
-                 "meaning": "1 for real frames, 0 for padding (only at the front, before the clip start)"},
+                {"name": "frame", "shape": [1, TSN_FEATURES], "dtype": "float32",
+                 "meaning": "frame t: [v_old (3, m/s, world: (p(t)-p(t-1))*fps of the physics trajectory), "
+                            "free acc of the 6 sensors / acc_scale (18, world)]"},
+                {"name": "kv", "shape": kv_shape, "dtype": "float32",
+                 "meaning": "[layer, key|value, head, slot, head_dim]: the cached keys and values of earlier frames"},
+                {"name": "age", "shape": [slots], "dtype": "float32",
+                 "meaning": "frames between each slot's frame and frame t (1..slots); its ALiBi distance"},
+                {"name": "valid", "shape": [slots], "dtype": "float32",
+                 "meaning": "1 where the slot holds a frame, 0 where it is empty (before the clip start)"},
             ],
-            "outputs": [{"name": "root_vel", "shape": ["batch", 3], "dtype": "float32",
-                         "meaning": "scale-corrected root velocity of frame t, m/s, world frame; integrate p(t) = p(t-1) + root_vel / fps"}],
-            "spec": {"d_model": tsn.spec.d_model, "heads": tsn.spec.heads, "layers": tsn.spec.layers, "ff": tsn.spec.ff,
-                     "positional_encoding": "ALiBi (relative)", "mask": "causal within the window, padding excluded; additive -1e9", "alibi_slopes": "2^(-8h/heads), h=1..heads"},
+            "outputs": [
+                {"name": "root_vel", "shape": [1, 3], "dtype": "float32",
+                 "meaning": "scale-corrected root velocity of frame t, m/s, world frame; integrate p(t) = p(t-1) + root_vel / fps"},
+                {"name": "kv_new", "shape": [sp.layers, 2, sp.heads, dk], "dtype": "float32",
+                 "meaning": "frame t's keys and values per layer: the cache entry of frame t"},
+            ],
+            "spec": {"d_model": sp.d_model, "heads": sp.heads, "layers": sp.layers, "ff": sp.ff,
+                     "positional_encoding": "ALiBi (relative)",
+                     "mask": "causal sliding window: a frame attends to itself and the window - 1 frames before it, "
+                             "empty slots excluded; additive -1e9",
+                     "receptive_field": sp.layers * slots + 1, "alibi_slopes": "2^(-8h/heads), h=1..heads"},
             "sha256": _sha256(path),
         }
 
@@ -221,3 +240,49 @@ def export_all(model: SimuCap, tsn: Optional[TSN], cfg: Config, out_dir: str, tr
 
 def save_weights(model: SimuCap, tsn: Optional[TSN], cfg: Config, path: str):
     torch.save({"config": cfg.to_json(), "model": model.state_dict(), "tsn": None if tsn is None else tsn.state_dict()}, path)
+
+
+def reexport(folder: str, out_dir: Optional[str] = None, exporter: str = "legacy") -> dict:
+    """Re-exports a trained folder (its ``weights.pt`` and ``train_log.json``) into ``out_dir``
+    (default: in place): every graph and ``manifest.json`` in the current export format, nothing
+    retrained. For when the export format changes, not the weights."""
+    from .card import _config_from_json  # the config as stored with the weights
+
+    w = torch.load(os.path.join(folder, "weights.pt"), map_location="cpu", weights_only=False)
+    cfg = _config_from_json(w["config"])
+    model = SimuCap(cfg)
+    model.load_state_dict(w["model"])
+    tsn = None
+    if w.get("tsn") is not None:
+        tsn = TSN(cfg.tsn)
+        tsn.load_state_dict(w["tsn"])
+    training = {}
+    log_path = os.path.join(folder, "train_log.json")
+    if os.path.exists(log_path):
+        with open(log_path, encoding="utf-8") as f:
+            training = json.load(f)
+    out_dir = out_dir or folder
+    manifest = export_all(model, tsn, cfg, out_dir, training, exporter=exporter)
+    if os.path.abspath(out_dir) != os.path.abspath(folder):
+        save_weights(model, tsn, cfg, os.path.join(out_dir, "weights.pt"))
+        with open(os.path.join(out_dir, "train_log.json"), "w", encoding="utf-8") as f:
+            json.dump(training, f, indent=2)
+    return manifest
+
+
+def main(argv=None) -> int:
+    """``python -m simucap_train.export FOLDER [--out DIR]``: :func:`reexport`."""
+    import argparse
+
+    p = argparse.ArgumentParser(prog="python -m simucap_train.export", description=reexport.__doc__)
+    p.add_argument("folder", help="a trained model folder (with weights.pt)")
+    p.add_argument("--out", help="write here instead of in place")
+    p.add_argument("--exporter", choices=EXPORTERS, default="legacy")
+    a = p.parse_args(argv)
+    m = reexport(a.folder, a.out, a.exporter)
+    print(f"re-exported {a.folder} -> {a.out or a.folder}: {len(m['nets'])} networks{' + TSN' if m['tsn'] else ''}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

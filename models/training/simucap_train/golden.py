@@ -11,7 +11,7 @@ over the whole sequence (the reference the exported graphs are tested against):
 - ``x [T, 72]``: the normalised network input (:func:`simucap_train.layout.normalize_imu`);
 - every network output ``<name> [T, width]`` (activated, as the exported graphs return them);
 - for the TSN: ``tsn_v_old [T, 3]`` (its kinematic-proxy input trajectory velocity, world),
-  ``tsn_feats [T, 21]`` and ``root_vel [T, 3]`` (its output at every frame, the window ending there).
+  ``tsn_feats [T, 21]`` and ``root_vel [T, 3]`` (its output at every frame, causal).
 
 ``golden.json`` lists the files, their sequences and these meanings. Golden vectors that are to be
 COMMITTED must come from the built-in performer's dataset (``cargo run -p simucap-dataset --example
@@ -59,10 +59,8 @@ def sequence_vectors(model: SimuCap, tsn: Optional[TSN], ds: Dataset, meta: dict
     if tsn is not None:
         v_old = tsn_proxy(clip)
         feats = D.tsn_features(v_old, clip.acc["noisy"])
-        win, valid = D.tsn_windows(feats, tsn.spec.window)
-        with torch.no_grad():
-            rv = np.concatenate([tsn(torch.from_numpy(win[i : i + 64]), torch.from_numpy(valid[i : i + 64])).numpy()
-                                 for i in range(0, n, 64)])
+        with torch.no_grad():  # the whole clip at once: sliding-window attention, every frame's output
+            rv = tsn(torch.from_numpy(feats[None].astype(np.float32)), torch.ones(1, len(feats)), all_tokens=True)[0].numpy()
         out.update({"tsn_v_old": v_old, "tsn_feats": feats, "root_vel": rv})
     return {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in out.items()}
 
@@ -87,7 +85,7 @@ def write_golden(model: SimuCap, tsn: Optional[TSN], ds: Dataset, metas: List[di
             "init_local_rot": "local joint rotations of frame 0 (calibrated pose), xyzw",
             "x": "normalised input", "init_pose": "init-net pose input", "init_vel": "init-net velocity input",
             "tsn_v_old": "TSN input trajectory velocity (kinematic proxy), world, m/s",
-            "tsn_feats": "TSN per-frame features", "root_vel": "TSN output per frame (window ending there)",
+            "tsn_feats": "TSN per-frame features", "root_vel": "TSN output per frame (causal, sliding window)",
             "other": "network outputs by manifest name, activated",
         },
         "tolerance": 1e-5,

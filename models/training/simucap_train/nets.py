@@ -10,8 +10,10 @@
   Per frame (not recurrent) because the LSTMs downstream carry the temporal context; stateless, it
   adds one small graph and no state to the runtime.
 - :class:`TSN` — trajectory scale network (sec. 2.5): a linear input layer, positional encoding
-  (ALiBi, relative), ``layers`` pre-LN Transformer encoder layers with a causal attention mask, a linear output layer. Written out (not ``nn.TransformerEncoder``) so that the exported
-  graph and its mask are exactly what is tested.
+  (ALiBi, relative), ``layers`` pre-LN Transformer encoder layers with a causal sliding-window
+  attention mask, a linear output layer; :class:`TsnStep` is its one-frame-at-a-time form with a
+  key/value cache (the exported graph). Written out (not ``nn.TransformerEncoder``) so that the
+  exported graph and its mask are exactly what is tested.
 - :class:`SimuCap` — runs a configuration's networks over whole sequences in graph order.
 """
 from __future__ import annotations
@@ -211,21 +213,21 @@ class _EncoderLayer(nn.Module):
 
 
 class TSN(nn.Module):
-    """Trajectory scale network over a causal window: ``window [B, W, 21]`` (frames t-W+1..t,
-    oldest first) and ``valid [B, W]`` (1 = real frame, 0 = padding) -> the corrected root
-    velocity of the NEWEST frame ``[B, 3]`` (m/s, world frame); with ``all_tokens`` the velocity of
-    every frame of the window ``[B, W, 3]``, each from the frames up to it.
+    """Trajectory scale network, causal, with sliding-window attention: ``seq [B, T, 21]`` (any T)
+    and ``valid [B, T]`` (1 = real frame, 0 = padding) -> the corrected root velocity of every frame
+    ``[B, T, 3]`` with ``all_tokens``, else of the newest frame ``[B, 3]`` (m/s, world frame).
 
-    Positions enter as ALiBi attention biases ``-slope_h * (q - k)`` (relative). With the causal
-    mask this makes token k of a window compute exactly what the newest token computes for a window
-    holding only frames <= k with the rest padded: training uses every token of a window (every
-    context length 1..W, the start of a clip included), the exported graph returns the newest one.
-    At run time padding goes at the front (before the clip start); in training, short clips are
-    padded at the end (valid tokens never attend to later ones, so that padding is inert).
-
-    Mask: query q may attend key k iff k <= q and k is valid, or k == q (a padded query keeps one
-    key, so the softmax stays finite; valid queries never see padding). The bias is additive, -1e9
-    where not allowed (not -inf, which gives NaN in fully masked rows).
+    Attention (every layer): query q may attend key k iff ``q - W < k <= q`` and k is valid, or
+    ``k == q`` (a padded query keeps one key, so its softmax stays finite; valid queries never see
+    padding). ``W = spec.window``. Positions enter only as ALiBi biases ``-slope_h * (q - k)``
+    (relative), so a token's keys and values in every layer depend on its own past alone, never on
+    where a window starts: this is what makes the run-time form exact and cheap. The exported graph is
+    :class:`TsnStep`, one frame per call with a cache of the last ``W - 1`` frames' keys and values
+    per layer (KV cache; Beltagy et al. 2020 "Longformer" sec. 3.1 for the sliding window), so a frame
+    costs one token's projections instead of a whole window. The receptive field is
+    ``layers * (W - 1) + 1`` frames. Training runs whole clips (several windows long) through the same
+    banded mask, every token a target. The bias is additive, -1e9 where not allowed (not -inf, which
+    gives NaN in fully masked rows).
     """
 
     def __init__(self, spec: TsnSpec):
@@ -238,24 +240,58 @@ class TSN(nn.Module):
         self.register_buffer("slopes", alibi_slopes(spec.heads), persistent=False)
 
     def _bias(self, t: int, valid: torch.Tensor) -> torch.Tensor:
-        """[B, heads, T, T] additive attention bias."""
+        """[B, heads, T, T] additive attention bias (banded causal mask + ALiBi)."""
         q = torch.arange(t)[:, None]
         k = torch.arange(t)[None, :]
         dist = (q - k).float()
-        allowed = (k <= q).float()[None] * valid[:, None, :]
+        band = ((k <= q) & (q - k < self.spec.window)).float()
+        allowed = band[None] * valid[:, None, :]
         allowed = torch.clamp(allowed + torch.eye(t)[None], max=1.0)
         mask = (allowed - 1.0) * 1e9
         return mask[:, None] - self.slopes[None, :, None, None] * dist[None, None]
 
-    def forward(self, window: torch.Tensor, valid: torch.Tensor, all_tokens: bool = False) -> torch.Tensor:
-        if window.shape[1] > self.spec.window:
-            raise ValueError(f"TSN window of {window.shape[1]} frames; at most {self.spec.window}")
-        h = self.inp(window)
-        bias = self._bias(window.shape[1], valid)
+    def forward(self, seq: torch.Tensor, valid: torch.Tensor, all_tokens: bool = False) -> torch.Tensor:
+        h = self.inp(seq)
+        bias = self._bias(seq.shape[1], valid)
         for layer in self.layers:
             h = layer(h, bias)
         y = self.out(self.ln(h))
         return y if all_tokens else y[:, -1]
+
+
+class TsnStep(nn.Module):
+    """The TSN's run-time form: one frame in, with the keys and values of the previous ``W - 1``
+    frames per layer, exactly :class:`TSN` (sliding-window attention) one token at a time.
+
+    Inputs: ``x [1, 21]`` (this frame's features), ``kv [layers, 2, heads, C, head_dim]`` (C = W - 1
+    cache slots, in ANY order: attention does not care about order, positions enter only through
+    ``age``), ``age [C]`` (frames between a slot's frame and this one, >= 1), ``valid [C]`` (1 = slot
+    holds a frame). Outputs: ``root_vel [1, 3]`` and ``kv_new [layers, 2, heads, head_dim]``, this
+    frame's keys and values, which the caller writes into the slot of the oldest frame (a ring).
+    """
+
+    def __init__(self, tsn: TSN):
+        super().__init__()
+        self.tsn = tsn
+
+    def forward(self, x: torch.Tensor, kv: torch.Tensor, age: torch.Tensor, valid: torch.Tensor):
+        t = self.tsn
+        heads, d = t.spec.heads, t.spec.d_model
+        dk = d // heads
+        bias = (valid[None, :] - 1.0) * 1e9 - t.slopes[:, None] * age[None, :]  # [H, C]
+        bias = torch.cat([bias, torch.zeros(heads, 1)], dim=1)[:, None, :]  # [H, 1, C+1], self at distance 0
+        h = t.inp(x)  # [1, d]
+        new = []
+        for i, layer in enumerate(t.layers):
+            q, k, v = layer.qkv(layer.ln1(h)).reshape(3, heads, 1, dk)
+            keys = torch.cat([kv[i, 0], k], dim=1)  # [H, C+1, dk]
+            vals = torch.cat([kv[i, 1], v], dim=1)
+            att = torch.matmul(q, keys.transpose(-1, -2)) * (1.0 / math.sqrt(dk)) + bias  # [H, 1, C+1]
+            y = torch.matmul(torch.softmax(att, dim=-1), vals).reshape(1, d)
+            h = h + layer.proj(y)
+            h = h + layer.ff(layer.ln2(h))
+            new.append(torch.stack([k[:, 0], v[:, 0]]))  # [2, H, dk]
+        return t.out(t.ln(h)), torch.stack(new)
 
 
 def count_parameters(m: nn.Module) -> int:

@@ -68,8 +68,27 @@ class OnnxPipeline:
             named.update(dict(zip(outs, res)))
         return {k: v[0] for k, v in named.items() if k != "x"}
 
-    def tsn_step(self, window: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    def tsn_reset(self) -> None:
+        """Empties the TSN's key/value cache (a new clip)."""
         if self.tsn is None:
             raise ValueError("this model folder has no TSN")
-        (out,) = self.tsn.run(["root_vel"], {"window": window[None].astype(np.float32), "valid": valid[None].astype(np.float32)})
+        c = self.manifest["tsn"]["cache"]
+        self.kv = np.zeros((c["layers"], 2, c["heads"], c["slots"], c["head_dim"]), np.float32)
+        self.age = np.arange(1, c["slots"] + 1, dtype=np.float32)
+        self.valid = np.zeros(c["slots"], np.float32)
+        self.slot = 0
+
+    def tsn_step(self, frame: np.ndarray) -> np.ndarray:
+        """Frame t's TSN features [21] -> its root velocity [3]; keeps the cache (manifest ``tsn.cache``)."""
+        if self.tsn is None:
+            raise ValueError("this model folder has no TSN")
+        if not hasattr(self, "kv"):
+            self.tsn_reset()
+        out, new = self.tsn.run(["root_vel", "kv_new"], {"frame": np.asarray(frame, np.float32).reshape(1, -1),
+                                                         "kv": self.kv, "age": self.age, "valid": self.valid})
+        self.kv[:, :, :, self.slot] = new
+        self.age += 1.0
+        self.age[self.slot] = 1.0
+        self.valid[self.slot] = 1.0
+        self.slot = (self.slot + 1) % len(self.age)
         return out[0]

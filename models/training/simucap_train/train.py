@@ -48,6 +48,8 @@ class TrainOptions:
     #: spent (the best epoch so far is kept). None = no budget (epochs and early stopping only).
     budget_s: Optional[float] = None
     tsn_budget_s: Optional[float] = None
+    #: Frames per TSN training clip; None = 3 windows.
+    tsn_clip_length: Optional[int] = None
 
 
 @dataclass
@@ -196,12 +198,22 @@ def train_main(cfg: Config, train_clips, val_clips, opts: TrainOptions, d: Dist,
     return model, hist
 
 
-def train_tsn(cfg: Config, train_clips, val_clips, opts: TrainOptions, d: Dist, log) -> Tuple[TSN, dict]:
+def train_tsn(cfg: Config, train_clips, val_clips, opts: TrainOptions, d: Dist, log,
+              init: Optional[TSN] = None) -> Tuple[TSN, dict]:
+    """Trains the TSN on clips of ``opts.tsn_clip_length`` frames (default 3 windows), every frame a
+    target: the sliding-window attention (nets.TSN) then sees contexts of every length 1..W at a
+    clip's start and full windows whose keys were themselves computed over earlier windows, which
+    is what the run-time key/value cache computes. ``init``: start from these weights."""
     spec = cfg.tsn
-    length = spec.window
+    length = opts.tsn_clip_length or 3 * spec.window
+    if length < 2:
+        raise ValueError(f"TSN clip length {length}: at least 2 frames")
     batch = opts.batch or cfg.batch
     per_rank = max(1, batch // d.world)
-    model = TSN(spec).to(opts.device)
+    model = TSN(spec)
+    if init is not None:
+        model.load_state_dict(init.state_dict())
+    model = model.to(opts.device)
     net = torch.nn.parallel.DistributedDataParallel(model) if d.active else model
     sampler = D.TsnSampler(train_clips, length, seed=opts.seed * 1000 + 500 + d.rank)
     val = D.TsnSampler(val_clips, length, seed=0).fixed(seed=opts.seed)[d.rank :: d.world]

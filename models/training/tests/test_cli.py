@@ -15,6 +15,7 @@ from safetensors.numpy import load_file
 import synth
 from simucap_train import layout as L
 from simucap_train.cli import main
+from simucap_train.config import get_config
 from simucap_train.runtime import OnnxPipeline
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
@@ -57,11 +58,12 @@ def test_tiny_full_trains_exports_and_golden_matches_onnx(dataset, tmp_path):
         for k, val in o.items():
             worst = max(worst, float(np.max(np.abs(val - v[k][t]))))
     assert worst <= 1e-5, worst
-    from simucap_train.data import tsn_windows
-
-    win, valid = tsn_windows(v["tsn_feats"], m["tsn"]["window"])
-    e = max(float(np.max(np.abs(pipe.tsn_step(win[t], valid[t]) - v["root_vel"][t]))) for t in range(0, 320, 7))
+    # The exported TSN, one frame at a time with its key/value cache, reproduces the golden outputs
+    # (torch over the whole clip) well past several windows.
+    pipe.tsn_reset()
+    e = max(float(np.max(np.abs(pipe.tsn_step(v["tsn_feats"][t]) - v["root_vel"][t]))) for t in range(320))
     assert e <= 1e-5, e
+    assert 320 > 4 * m["tsn"]["window"]
 
 
 def test_training_is_reproducible(dataset, tmp_path):
@@ -102,7 +104,7 @@ def test_torchrun_ddp_two_processes(dataset, tmp_path):
         assert json.load(f)["training"]["world_size"] == 2
 
 
-def _write_physics(dataset, scale):
+def _write_physics(dataset, scale, folder="physics"):
     """Physics files as `simucap dataset physics` writes them (FORMAT.md), here a scaled true
     root velocity so that the test knows what the TSN should learn."""
     from safetensors.numpy import save_file
@@ -110,7 +112,7 @@ def _write_physics(dataset, scale):
     from simucap_train.dataset import Dataset
 
     ds = Dataset(dataset)
-    os.makedirs(os.path.join(dataset, "physics"), exist_ok=True)
+    os.makedirs(os.path.join(dataset, folder), exist_ok=True)
     entries = []
     for k, m in enumerate(ds.sequences()):
         # The first sequence is marked as diverged: it must be left out, not break training.
@@ -120,8 +122,8 @@ def _write_physics(dataset, scale):
         v = (t["joint_vel"][:, 0] * scale).astype(np.float32)
         save_file({"root_vel_physics": v, "root_pos_physics": np.cumsum(v, 0) / 60.0,
                    "scale": np.array([scale], np.float32)},
-                  os.path.join(dataset, "physics", os.path.basename(m["file"])))
-    with open(os.path.join(dataset, "physics", "index.json"), "w") as f:
+                  os.path.join(dataset, folder, os.path.basename(m["file"])))
+    with open(os.path.join(dataset, folder, "index.json"), "w") as f:
         json.dump({"format": "simucap-dataset-physics", "version": 1, "sequences": entries}, f)
 
 
@@ -145,6 +147,23 @@ def test_tsn_trains_on_physics_trajectories_and_missing_ones_are_a_clear_error(t
         assert torch.equal(a["tsn"][k], b["tsn"][k])
     # A configuration whose networks differ cannot take them.
     assert run(["--data", ds, "--out", str(tmp_path / "o"), "--config", "full", "--tiny", "--nets-from", src]) == 2
+    # Fine-tuning on another physics folder (`simucap dataset physics --models ... --config old`):
+    # a missing folder is a clear error; --tsn-init starts from the given TSN (with a vanishing
+    # learning rate the result stays at it), and the log names both.
+    capsys.readouterr()
+    tune = ["--data", ds, "--out", str(tmp_path / "p"), "--config", "old_tsn", "--tiny", "--nets-from", src,
+            "--tsn-init", src, "--tsn-physics", "physics-old", "--epochs", "1", "--max-batches", "1", "--lr", "1e-12"]
+    assert run(tune) == 2
+    assert "physics-old" in capsys.readouterr().err
+    _write_physics(ds, 0.8, "physics-old")
+    assert run(tune) == 0
+    c = torch.load(os.path.join(tmp_path, "p", "old_tsn_tiny", "weights.pt"), weights_only=False)
+    for k in a["tsn"]:
+        assert torch.allclose(a["tsn"][k], c["tsn"][k], atol=1e-6), k
+    with open(os.path.join(tmp_path, "p", "old_tsn_tiny", "train_log.json")) as f:
+        t = json.load(f)["tsn"]
+    assert t["physics_folder"] == "physics-old" and t["initialised_from"] == os.path.abspath(src)
+    assert t["clip_length"] == 3 * get_config("old_tsn", tiny=True).tsn.window
 
 
 def test_time_budget_stops_training(dataset, tmp_path):

@@ -4,7 +4,7 @@ import torch
 
 from simucap_train import layout as L
 from simucap_train.config import CONFIGS, get_config
-from simucap_train.nets import TSN, TSN_FEATURES, SimuCap
+from simucap_train.nets import TSN, TSN_FEATURES, SimuCap, TsnStep
 
 
 def _inputs(b, t, seed=0):
@@ -64,8 +64,8 @@ def test_learnable_init_changes_state_only_through_init_inputs():
 
 
 def test_tsn_every_token_is_a_shorter_window_and_causal():
-    """Token k of a window == the newest token of a window holding frames <= k (front-padded with
-    garbage marked invalid). This is why training on every token matches the exported graph."""
+    """Within one window, token k == the newest token of a window holding frames <= k (front-padded
+    with garbage marked invalid): the start of a clip, where the cache is still filling."""
     torch.manual_seed(0)
     spec = get_config("full", tiny=True).tsn
     spec.layers = 2  # depth matters for the receptive field: test with more than one layer
@@ -87,5 +87,33 @@ def test_tsn_every_token_is_a_shorter_window_and_causal():
         allt2 = tsn(w2, torch.ones(1, w), all_tokens=True)[0]
     assert torch.equal(allt[:5], allt2[:5])
     assert not torch.allclose(allt[5:], allt2[5:])
-    with pytest.raises(ValueError):
-        tsn(torch.zeros(1, w + 1, TSN_FEATURES), torch.ones(1, w + 1))
+
+
+def test_tsn_step_with_its_cache_is_the_sliding_window_model():
+    """TsnStep one frame at a time (ring-ordered cache, ages, empty slots) == TSN over the whole clip;
+    and the receptive field is exactly layers * (W - 1) + 1 frames."""
+    torch.manual_seed(1)
+    spec = get_config("full", tiny=True).tsn
+    spec.layers = 3
+    tsn = TSN(spec).eval()
+    step = TsnStep(tsn)
+    w, n = spec.window, 7 * spec.window
+    slots, dk = w - 1, spec.d_model // spec.heads
+    seq = torch.randn(1, n, TSN_FEATURES)
+    with torch.no_grad():
+        ref = tsn(seq, torch.ones(1, n), all_tokens=True)[0]
+        kv = torch.zeros(spec.layers, 2, spec.heads, slots, dk)
+        age, valid = torch.arange(1, slots + 1).float(), torch.zeros(slots)
+        for t in range(n):
+            y, new = step(seq[:, t], kv, age, valid)
+            assert torch.allclose(y[0], ref[t], atol=1e-5), (t, y, ref[t])
+            s = t % slots
+            kv[:, :, :, s] = new
+            age += 1
+            age[s], valid[s] = 1, 1
+        rf = spec.layers * (w - 1) + 1
+        moved = seq.clone()
+        moved[0, 0] += 5.0
+        out = tsn(moved, torch.ones(1, n), all_tokens=True)[0]
+    assert not torch.allclose(out[rf - 1], ref[rf - 1])
+    assert torch.equal(out[rf:], ref[rf:])

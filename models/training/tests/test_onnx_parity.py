@@ -12,7 +12,7 @@ import torch
 import synth
 from simucap_train import layout as L
 from simucap_train.config import CONFIGS, get_config
-from simucap_train.data import tsn_features, tsn_windows
+from simucap_train.data import tsn_features
 from simucap_train.export import export_all
 from simucap_train.nets import TSN, SimuCap
 from simucap_train.runtime import OnnxPipeline
@@ -54,10 +54,11 @@ def check(cfg, tmp_path, sequence, tsn_frames=FRAMES, exporter="legacy"):
     if tsn is not None:
         s = sequence[3]
         feats = tsn_features(s["joint_vel"][:, 0] * 1.1, s["imu_acc"])
-        win, valid = tsn_windows(feats, cfg.tsn.window)
-        with torch.no_grad():
-            seq = tsn(torch.from_numpy(win[:tsn_frames]), torch.from_numpy(valid[:tsn_frames])).numpy()
-        e = max(float(np.max(np.abs(pipe.tsn_step(win[t], valid[t]) - seq[t]))) for t in range(tsn_frames))
+        feats = feats[:tsn_frames].astype(np.float32)
+        with torch.no_grad():  # torch over the whole clip vs the exported one-frame graph with its cache
+            seq = tsn(torch.from_numpy(feats[None]), torch.ones(1, len(feats)), all_tokens=True)[0].numpy()
+        pipe.tsn_reset()
+        e = max(float(np.max(np.abs(pipe.tsn_step(feats[t]) - seq[t]))) for t in range(tsn_frames))
         assert e <= TOL, f"tsn: max |torch - onnx| = {e}"
         worst["root_vel"] = e
     # Every file the manifest names exists and is one self-contained file.
@@ -77,7 +78,7 @@ def test_tiny_parity(name, tmp_path, sequence):
 
 
 def test_full_size_parity(tmp_path, sequence):
-    worst, manifest = check(get_config("full"), tmp_path, sequence, tsn_frames=60)
+    worst, manifest = check(get_config("full"), tmp_path, sequence, tsn_frames=100)
     print("full-size", {k: f"{v:.1e}" for k, v in worst.items()})
     vrn = next(n for n in manifest["nets"] if n["name"] == "vrn")
     assert vrn["state"]["shape"] == [2, "batch", 256]

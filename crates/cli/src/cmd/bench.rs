@@ -45,7 +45,7 @@ pub enum Stage {
     Dynamics,
     /// The physics optimiser inside the pipeline (from its per-stage timings).
     Physics,
-    /// The TSN's window inference inside the pipeline (from its per-stage timings).
+    /// The TSN's one-frame step (key/value cache) inside the pipeline (from its per-stage timings).
     Tsn,
     /// decode -> calibrate-apply -> pipeline (nets, physics, TSN), end to end and per stage.
     All,

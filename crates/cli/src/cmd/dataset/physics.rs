@@ -50,6 +50,27 @@ pub struct PhysicsArgs {
     /// Process only the first N frames of each sequence.
     #[arg(long, value_name = "N")]
     pub max_frames: Option<usize>,
+    /// Drive the physics by trained networks instead of perturbed ground truth: the real
+    /// pipeline of `--config` (its nets, then the physics optimiser) on each sequence's noisy
+    /// IMU copy, from the models in DIR/<config>; records the pre-TSN root. Default output
+    /// DATA/physics-<config>.
+    #[arg(long, value_name = "DIR", requires = "config")]
+    pub models: Option<PathBuf>,
+    /// The configuration whose networks drive the physics (with --models): old, old_tsn or full.
+    #[arg(long, value_name = "NAME", requires = "models")]
+    pub config: Option<String>,
+}
+
+/// What drives the physics.
+#[derive(Clone, Debug)]
+pub enum Driver {
+    /// Perturbed ground truth (the default).
+    Truth(Perturbation),
+    /// The real pipeline of `config` with the models in `models` (module docs of `pipeline_sequence`).
+    Pipeline {
+        models: PathBuf,
+        config: simucap_pipeline::Config,
+    },
 }
 
 /// Options of a run (the CLI arguments, plus the perturbation for tests).
@@ -58,7 +79,7 @@ pub struct Options {
     pub seed: u64,
     pub jobs: usize,
     pub max_frames: Option<usize>,
-    pub perturbation: Perturbation,
+    pub driver: Driver,
 }
 
 /// Per-frame values a sequence contributes to the pooled summary.
@@ -111,12 +132,30 @@ impl Rng {
 }
 
 pub fn run(a: PhysicsArgs) -> Result<()> {
-    let out = a.out.clone().unwrap_or_else(|| a.data.join(PHYSICS_DIR));
+    let driver = match (&a.models, &a.config) {
+        (Some(models), Some(name)) => {
+            let config: simucap_pipeline::Config = name.parse().map_err(anyhow::Error::msg)?;
+            if !config.has_physics() {
+                bail!(
+                    "--config {name}: that configuration runs no physics; use old, old_tsn or full"
+                );
+            }
+            Driver::Pipeline {
+                models: models.clone(),
+                config,
+            }
+        }
+        _ => Driver::Truth(Perturbation::default()),
+    };
+    let out = a.out.clone().unwrap_or_else(|| match &driver {
+        Driver::Truth(_) => a.data.join(PHYSICS_DIR),
+        Driver::Pipeline { config, .. } => a.data.join(format!("{PHYSICS_DIR}-{}", config.name())),
+    });
     let opts = Options {
         seed: a.seed,
         jobs: a.jobs,
         max_frames: a.max_frames,
-        perturbation: Perturbation::default(),
+        driver,
     };
     let index = physics(&a.data, &out, &opts, true)?;
     print_summary(&index, &out);
@@ -162,7 +201,11 @@ fn print_summary(index: &PhysicsIndex, out: &Path) {
 
 /// Run the physics over every sequence of the dataset in `data`, writing into `out`.
 pub fn physics(data: &Path, out: &Path, opts: &Options, progress: bool) -> Result<PhysicsIndex> {
-    opts.perturbation
+    let perturbation = match &opts.driver {
+        Driver::Truth(p) => *p,
+        Driver::Pipeline { .. } => Perturbation::none(),
+    };
+    perturbation
         .validate()
         .map_err(anyhow::Error::msg)
         .context("invalid perturbation")?;
@@ -196,8 +239,13 @@ pub fn physics(data: &Path, out: &Path, opts: &Options, progress: bool) -> Resul
             .sequences
             .par_iter()
             .map(|meta| {
-                let r = sequence(data, out, meta, opts, &config)
-                    .map_err(|e| (meta.file.clone(), format!("{e:#}")));
+                let r = match &opts.driver {
+                    Driver::Truth(p) => sequence(data, out, meta, opts, p, &config),
+                    Driver::Pipeline { models, config } => {
+                        pipeline_sequence(data, out, meta, opts, models, *config, index.fps)
+                    }
+                }
+                .map_err(|e| (meta.file.clone(), format!("{e:#}")));
                 bar.inc(1);
                 r
             })
@@ -266,19 +314,26 @@ pub fn physics(data: &Path, out: &Path, opts: &Options, progress: bool) -> Resul
         opts.max_frames.map_or("all".into(), |m| m.to_string()),
     );
     build.insert("jobs".into(), opts.jobs.max(1).to_string());
+    let description = match &opts.driver {
+        Driver::Truth(_) => "physics optimiser outputs (simucap_physics) driven causally by perturbed ground truth (rotations + noise, joint velocities x s + noise, flipped/smoothed contact labels); not measured data".to_string(),
+        Driver::Pipeline { models, config } => {
+            build.insert("driver".into(), format!("pipeline {} ({})", config.name(), models.display()));
+            format!("the pre-TSN root of the real pipeline `{}` (its trained networks, then the physics optimiser; simucap_pipeline) on each sequence's noisy IMU copy, from the models in {}; not measured data", config.name(), models.display())
+        }
+    };
     let pidx = PhysicsIndex {
         format: PHYSICS_FORMAT_NAME.into(),
         version: PHYSICS_FORMAT_VERSION,
         dataset_format: index.format.clone(),
         dataset_version: index.version,
-        description: "physics optimiser outputs (simucap_physics) driven causally by perturbed ground truth (rotations + noise, joint velocities x s + noise, flipped/smoothed contact labels); not measured data".into(),
+        description,
         fps: index.fps,
         tensors: PHYSICS_TENSORS
             .iter()
             .map(|(a, b)| (a.to_string(), b.to_string()))
             .collect(),
         build,
-        perturbation: opts.perturbation,
+        perturbation,
         physics_config: format!("{config:?}"),
         seconds: t0.elapsed().as_secs_f64(),
         frames: total.frames,
@@ -357,6 +412,7 @@ fn sequence(
     out: &Path,
     meta: &SequenceMeta,
     opts: &Options,
+    p: &Perturbation,
     config: &PhysicsConfig,
 ) -> Result<Done> {
     let id = sequence_id(&meta.file)?;
@@ -390,7 +446,6 @@ fn sequence(
     };
     let mut opt = PhysicsOptimiser::new(&body, cfg).context("building the optimiser")?;
 
-    let p = &opts.perturbation;
     let seed = opts.seed ^ fnv1a64(meta.origin.as_bytes());
     let mut rng = Rng(seed);
     let scale = if p.scale_max > p.scale_min {
@@ -526,6 +581,177 @@ fn sequence(
     })
 }
 
+thread_local! {
+    /// Each worker's pipeline, rebuilt only when a sequence's body differs from the last one's.
+    static PIPELINE: std::cell::RefCell<Option<(Body, simucap_pipeline::Pipeline)>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+/// One sequence through the real pipeline of `config` (the `--models` driver): the dataset's noisy
+/// IMU copy, already calibrated (`simucap_eval::EvalSequence::from_dataset`), stepped causally
+/// from the first true pose and velocity sites exactly as `simucap eval` does
+/// (`simucap_eval::run_sequence`); recorded per frame: the root before the TSN
+/// (`PoseFrame::physics_root`) and its velocity `(p(t) − p(t−1)) · fps` (the TSN's input; frame 0:
+/// the first true root velocity). The files and index entries are those of the truth driver, with
+/// scale 1 and no perturbation; the health keys are the pipeline's (`physics_fallbacks`,
+/// `non_finite_guards`, `net_resets`, and `state_resets` = net resets, which the TSN's training
+/// reads to leave out diverged runs).
+fn pipeline_sequence(
+    data: &Path,
+    out: &Path,
+    meta: &SequenceMeta,
+    opts: &Options,
+    models: &Path,
+    config: simucap_pipeline::Config,
+    fps: f32,
+) -> Result<Done> {
+    use simucap_eval::runner::{run_sequence, velocity_sites, RunOptions};
+    let id = sequence_id(&meta.file)?;
+    let seq = read_sequence(&data.join(&meta.file))?;
+    let mut eseq = simucap_eval::EvalSequence::from_dataset(
+        &meta.origin,
+        &meta.source,
+        &meta.activity,
+        &meta.licence_class,
+        meta.subject_height,
+        &seq,
+        simucap_eval::Imu::Noisy,
+        fps,
+    )?;
+    if let Some(m) = opts.max_frames {
+        let m = m.max(4);
+        eseq.poses.truncate(m);
+        eseq.joints.truncate(m);
+        eseq.rotations.truncate(m);
+        eseq.sensors.truncate(m);
+        eseq.contact.truncate(m);
+    }
+    let frames = eseq.frames();
+    let run = RunOptions {
+        models_dir: models.to_path_buf(),
+        config,
+        ort_library: None,
+        workers: 1,
+    };
+    let sites = velocity_sites(&run);
+    let result = PIPELINE.with(|cell| -> Result<simucap_eval::SequenceResult> {
+        let mut slot = cell.borrow_mut();
+        let reuse = matches!(&*slot, Some((b, _)) if b.offsets == eseq.body.offsets && b.mass == eseq.body.mass);
+        if !reuse {
+            let p = simucap_pipeline::Pipeline::new(
+                &simucap_pipeline::PipelineOptions {
+                    models_dir: models.to_path_buf(),
+                    config,
+                    ort_library: None,
+                    threads: 1,
+                },
+                &eseq.body,
+            )?;
+            *slot = Some((eseq.body.clone(), p));
+        }
+        let Some((_, pipe)) = slot.as_mut() else {
+            bail!("no pipeline");
+        };
+        Ok(run_sequence(pipe, &eseq, sites.as_ref()))
+    })?;
+    if let Some(e) = &result.error {
+        bail!("pipeline: {e}");
+    }
+    if result.physics_root.len() != frames {
+        bail!(
+            "pipeline gave {} frames of {frames}",
+            result.physics_root.len()
+        );
+    }
+    let vel = |t: usize| -> Vec3 {
+        let b = t * NUM_JOINTS * 3;
+        seq.joint_vel
+            .get(b..b + 3)
+            .map_or(Vec3::ZERO, Vec3::from_slice)
+    };
+    let mut traj = PhysicsTrajectory {
+        frames,
+        root_pos: Vec::with_capacity(frames * 3),
+        root_vel: Vec::with_capacity(frames * 3),
+        scale: 1.0,
+    };
+    let mut pool = Pool {
+        frames,
+        ..Pool::default()
+    };
+    for (t, &rp) in result.physics_root.iter().enumerate() {
+        let rv = if t == 0 {
+            vel(0)
+        } else {
+            (rp - result.physics_root[t - 1]) * fps
+        };
+        traj.root_pos.extend_from_slice(&rp.to_array());
+        traj.root_vel.extend_from_slice(&rv.to_array());
+        let gt_v = vel(t);
+        let e = f64::from((rv - gt_v).length_squared());
+        pool.vel_err_sq += e;
+        pool.vel_err_target_sq += e;
+        pool.pos_err_sq += f64::from((rp - eseq.poses[t].root).length_squared());
+        let g = gt_v.length();
+        if g >= RATIO_MIN_SPEED {
+            pool.ratios.push(rv.length() / g);
+            pool.target_ratios.push(rv.length() / g);
+        }
+    }
+    let h = result.health;
+    let mut health = BTreeMap::new();
+    for (k, v) in [
+        ("frames", frames as u64),
+        ("physics_fallbacks", h.physics_fallbacks),
+        ("non_finite_guards", h.non_finite_guards),
+        ("net_resets", h.net_resets),
+        ("state_resets", h.net_resets),
+        ("held_sensor_samples", h.held_sensor_samples),
+    ] {
+        health.insert(k.to_string(), v);
+    }
+    let n = frames as f64;
+    let mut metrics = BTreeMap::new();
+    metrics.insert("rms_vel_error".into(), (pool.vel_err_sq / n).sqrt());
+    metrics.insert("rms_pos_error".into(), (pool.pos_err_sq / n).sqrt());
+    metrics.insert("mean_speed_ratio".into(), mean(&pool.ratios));
+    metrics.insert("ratio_frames".into(), pool.ratios.len() as f64);
+    metrics.retain(|_, v: &mut f64| v.is_finite());
+    let mut m = serde_json::Map::new();
+    m.insert("sequence".into(), meta.file.clone().into());
+    m.insert("origin".into(), meta.origin.clone().into());
+    m.insert("split".into(), meta.split.name().into());
+    m.insert("licence_class".into(), meta.licence_class.clone().into());
+    m.insert(
+        "driver".into(),
+        format!("pipeline {}", config.name()).into(),
+    );
+    m.insert("models".into(), models.display().to_string().into());
+    m.insert("frames".into(), frames.into());
+    m.insert("tool".into(), tool().into());
+    m.insert(
+        "description".into(),
+        "the pre-TSN root of the real pipeline on the noisy IMU copy".into(),
+    );
+    let file = format!("{id}.safetensors");
+    write_physics(&out.join(&file), &traj, &m)?;
+    Ok(Done {
+        entry: PhysicsEntry {
+            id,
+            file,
+            sequence: meta.file.clone(),
+            split: meta.split,
+            frames,
+            scale: 1.0,
+            seed: 0,
+            floor_height: 0.0,
+            health,
+            metrics,
+        },
+        pool,
+    })
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)] // tests may unwrap
 mod tests {
@@ -569,7 +795,7 @@ mod tests {
             seed: 3,
             jobs: 1,
             max_frames: None,
-            perturbation: Perturbation::default(),
+            driver: Driver::Truth(Perturbation::default()),
         };
         let a = physics(&ds, &root.join("a"), &opts, false).unwrap();
         let b = physics(
@@ -620,7 +846,7 @@ mod tests {
             &ds,
             &root.join("n"),
             &Options {
-                perturbation: Perturbation::none(),
+                driver: Driver::Truth(Perturbation::none()),
                 ..opts.clone()
             },
             false,
@@ -677,11 +903,117 @@ mod tests {
                 seed: 0,
                 jobs: 1,
                 max_frames: None,
-                perturbation: Perturbation::default()
+                driver: Driver::Truth(Perturbation::default())
             },
             false
         )
         .is_err());
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    /// The `--models` driver: the real pipeline (the pipeline crate's tiny fixture models of
+    /// `old`) on the tiny performer dataset. Deterministic across job counts; the stored root is
+    /// the pipeline's pre-TSN root, which `simucap eval`'s runner reproduces; `kinematic` (no
+    /// physics) is refused by the CLI.
+    #[test]
+    fn pipeline_driver_records_the_pipelines_pre_tsn_root() {
+        match simucap_nets::runtime(None) {
+            Ok(_) => {}
+            Err(e) if std::env::var_os("CI").is_some() => {
+                panic!("CI is set but ONNX Runtime is not available: {e}")
+            }
+            Err(e) => {
+                eprintln!("SKIPPED pipeline_driver_records_the_pipelines_pre_tsn_root: {e}");
+                return;
+            }
+        }
+        let models =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../pipeline/tests/fixtures/models");
+        let root = std::env::temp_dir().join(format!("simucap_dsphys_pipe_{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let ds = root.join("ds");
+        tiny(&ds);
+        let index = Index::read(&ds).unwrap();
+        let opts = Options {
+            seed: 0,
+            jobs: 1,
+            max_frames: Some(90),
+            driver: Driver::Pipeline {
+                models: models.clone(),
+                config: simucap_pipeline::Config::Old,
+            },
+        };
+        let a = physics(&ds, &root.join("a"), &opts, false).unwrap();
+        let b = physics(
+            &ds,
+            &root.join("b"),
+            &Options {
+                jobs: 2,
+                ..opts.clone()
+            },
+            false,
+        )
+        .unwrap();
+        assert!(a.failures.is_empty(), "{:?}", a.failures);
+        assert_eq!(a.sequences.len(), index.sequences.len());
+        assert!(
+            a.description.contains("pipeline `old`"),
+            "{}",
+            a.description
+        );
+        assert_eq!(
+            files(&root.join("a")),
+            files(&root.join("b")),
+            "not deterministic"
+        );
+        assert_eq!(a.summary, b.summary);
+        // The first sequence again, through the evaluation runner directly.
+        let meta = &index.sequences[0];
+        let seq = read_sequence(&ds.join(&meta.file)).unwrap();
+        let mut eseq = simucap_eval::EvalSequence::from_dataset(
+            &meta.origin,
+            &meta.source,
+            &meta.activity,
+            &meta.licence_class,
+            meta.subject_height,
+            &seq,
+            simucap_eval::Imu::Noisy,
+            index.fps,
+        )
+        .unwrap();
+        eseq.poses.truncate(90);
+        eseq.joints.truncate(90);
+        eseq.rotations.truncate(90);
+        eseq.sensors.truncate(90);
+        eseq.contact.truncate(90);
+        let run = simucap_eval::RunOptions {
+            models_dir: models.clone(),
+            config: simucap_pipeline::Config::Old,
+            ort_library: None,
+            workers: 1,
+        };
+        let mut pipe = simucap_pipeline::Pipeline::new(
+            &simucap_pipeline::PipelineOptions {
+                models_dir: models,
+                config: simucap_pipeline::Config::Old,
+                ort_library: None,
+                threads: 1,
+            },
+            &eseq.body,
+        )
+        .unwrap();
+        let r = simucap_eval::run_sequence(
+            &mut pipe,
+            &eseq,
+            simucap_eval::runner::velocity_sites(&run).as_ref(),
+        );
+        let (traj, _) = read_physics(&root.join("a").join(&a.sequences[0].file)).unwrap();
+        assert_eq!(traj.frames, 90);
+        for (t, p) in r.physics_root.iter().enumerate() {
+            assert_eq!(&traj.root_pos[3 * t..3 * t + 3], &p.to_array(), "frame {t}");
+        }
+        // Without a TSN the pre-TSN root is the output root.
+        assert!(r.physics_root.iter().all(|p| p.is_finite()));
         std::fs::remove_dir_all(&root).unwrap();
     }
 }
