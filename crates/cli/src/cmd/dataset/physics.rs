@@ -527,24 +527,8 @@ fn sequence(
     ] {
         health.insert(k.to_string(), v);
     }
-    let n = frames as f64;
-    let mut metrics = BTreeMap::new();
-    metrics.insert("rms_vel_error".into(), (pool.vel_err_sq / n).sqrt());
-    metrics.insert(
-        "rms_vel_error_vs_target".into(),
-        (pool.vel_err_target_sq / n).sqrt(),
-    );
-    metrics.insert("rms_pos_error".into(), (pool.pos_err_sq / n).sqrt());
-    metrics.insert("mean_speed_ratio".into(), mean(&pool.ratios));
-    metrics.insert("ratio_frames".into(), pool.ratios.len() as f64);
-    // Undefined values (a ratio with no moving frame) are left out: JSON has no NaN.
-    metrics.retain(|_, v: &mut f64| v.is_finite());
-
-    let mut m = serde_json::Map::new();
-    m.insert("sequence".into(), meta.file.clone().into());
-    m.insert("origin".into(), meta.origin.clone().into());
-    m.insert("split".into(), meta.split.name().into());
-    m.insert("licence_class".into(), meta.licence_class.clone().into());
+    let metrics = sequence_metrics(&pool, frames, true);
+    let mut m = base_metadata(meta, frames);
     m.insert("seed".into(), opts.seed.into());
     m.insert("sequence_seed".into(), seed.into());
     m.insert("scale".into(), f64::from(scale).into());
@@ -556,24 +540,80 @@ fn sequence(
     m.insert("floor_height".into(), f64::from(floor).into());
     m.insert("body_height".into(), f64::from(body.height).into());
     m.insert("body_mass".into(), f64::from(body.mass).into());
-    m.insert("frames".into(), frames.into());
-    m.insert("tool".into(), tool().into());
     m.insert(
         "description".into(),
         "physics optimiser outputs driven by perturbed ground truth".into(),
     );
+    finish(
+        out,
+        id,
+        meta,
+        &traj,
+        &m,
+        (health, metrics),
+        pool,
+        seed,
+        floor,
+    )
+}
+
+/// Per-sequence tracking metrics of `pool` (`rms_vel_error_vs_target` only when there is a
+/// target other than the truth). Undefined values (a ratio with no moving frame) are left out:
+/// JSON has no NaN.
+fn sequence_metrics(pool: &Pool, frames: usize, with_target: bool) -> BTreeMap<String, f64> {
+    let n = frames as f64;
+    let mut metrics = BTreeMap::new();
+    metrics.insert("rms_vel_error".into(), (pool.vel_err_sq / n).sqrt());
+    if with_target {
+        metrics.insert(
+            "rms_vel_error_vs_target".into(),
+            (pool.vel_err_target_sq / n).sqrt(),
+        );
+    }
+    metrics.insert("rms_pos_error".into(), (pool.pos_err_sq / n).sqrt());
+    metrics.insert("mean_speed_ratio".into(), mean(&pool.ratios));
+    metrics.insert("ratio_frames".into(), pool.ratios.len() as f64);
+    metrics.retain(|_, v: &mut f64| v.is_finite());
+    metrics
+}
+
+/// The metadata keys every physics file has (FORMAT.md §7), whatever drove it.
+fn base_metadata(meta: &SequenceMeta, frames: usize) -> serde_json::Map<String, serde_json::Value> {
+    let mut m = serde_json::Map::new();
+    m.insert("sequence".into(), meta.file.clone().into());
+    m.insert("origin".into(), meta.origin.clone().into());
+    m.insert("split".into(), meta.split.name().into());
+    m.insert("licence_class".into(), meta.licence_class.clone().into());
+    m.insert("frames".into(), frames.into());
+    m.insert("tool".into(), tool().into());
+    m
+}
+
+/// Writes a sequence's physics file and builds its index entry.
+#[allow(clippy::too_many_arguments)] // one call per driver; a struct would only rename them
+fn finish(
+    out: &Path,
+    id: String,
+    meta: &SequenceMeta,
+    traj: &PhysicsTrajectory,
+    m: &serde_json::Map<String, serde_json::Value>,
+    (health, metrics): (BTreeMap<String, u64>, BTreeMap<String, f64>),
+    pool: Pool,
+    seed: u64,
+    floor_height: f32,
+) -> Result<Done> {
     let file = format!("{id}.safetensors");
-    write_physics(&out.join(&file), &traj, &m)?;
+    write_physics(&out.join(&file), traj, m)?;
     Ok(Done {
         entry: PhysicsEntry {
             id,
             file,
             sequence: meta.file.clone(),
             split: meta.split,
-            frames,
-            scale,
+            frames: traj.frames,
+            scale: traj.scale,
             seed,
-            floor_height: floor,
+            floor_height,
             health,
             metrics,
         },
@@ -710,46 +750,18 @@ fn pipeline_sequence(
     ] {
         health.insert(k.to_string(), v);
     }
-    let n = frames as f64;
-    let mut metrics = BTreeMap::new();
-    metrics.insert("rms_vel_error".into(), (pool.vel_err_sq / n).sqrt());
-    metrics.insert("rms_pos_error".into(), (pool.pos_err_sq / n).sqrt());
-    metrics.insert("mean_speed_ratio".into(), mean(&pool.ratios));
-    metrics.insert("ratio_frames".into(), pool.ratios.len() as f64);
-    metrics.retain(|_, v: &mut f64| v.is_finite());
-    let mut m = serde_json::Map::new();
-    m.insert("sequence".into(), meta.file.clone().into());
-    m.insert("origin".into(), meta.origin.clone().into());
-    m.insert("split".into(), meta.split.name().into());
-    m.insert("licence_class".into(), meta.licence_class.clone().into());
+    let metrics = sequence_metrics(&pool, frames, false);
+    let mut m = base_metadata(meta, frames);
     m.insert(
         "driver".into(),
         format!("pipeline {}", config.name()).into(),
     );
     m.insert("models".into(), models.display().to_string().into());
-    m.insert("frames".into(), frames.into());
-    m.insert("tool".into(), tool().into());
     m.insert(
         "description".into(),
         "the pre-TSN root of the real pipeline on the noisy IMU copy".into(),
     );
-    let file = format!("{id}.safetensors");
-    write_physics(&out.join(&file), &traj, &m)?;
-    Ok(Done {
-        entry: PhysicsEntry {
-            id,
-            file,
-            sequence: meta.file.clone(),
-            split: meta.split,
-            frames,
-            scale: 1.0,
-            seed: 0,
-            floor_height: 0.0,
-            health,
-            metrics,
-        },
-        pool,
-    })
+    finish(out, id, meta, &traj, &m, (health, metrics), pool, 0, 0.0)
 }
 
 #[cfg(test)]
