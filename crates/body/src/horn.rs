@@ -13,7 +13,8 @@
 use glam::DQuat;
 
 /// The rotation of Horn's method for the correlation matrix `s` (module docs), as a unit
-/// quaternion. Degenerate `s` (all zeros) gives the identity.
+/// quaternion. Degenerate `s` (all zeros) gives the identity; of equal largest eigenvalues the
+/// first (in `w, x, y, z` order) is taken.
 pub fn horn_rotation(s: [[f64; 3]; 3]) -> DQuat {
     let [[sxx, sxy, sxz], [syx, syy, syz], [szx, szy, szz]] = s;
     let n = [
@@ -76,9 +77,13 @@ pub fn largest_eigenvector4(mut a: [[f64; 4]; 4]) -> [f64; 4] {
             }
         }
     }
-    let best = (0..4)
-        .max_by(|&i, &j| a[i][i].total_cmp(&a[j][j]))
-        .unwrap_or(0);
+    // The first of equal largest eigenvalues (a zero matrix gives e0: the identity quaternion).
+    let mut best = 0;
+    for i in 1..4 {
+        if a[i][i] > a[best][best] {
+            best = i;
+        }
+    }
     [v[0][best], v[1][best], v[2][best], v[3][best]]
 }
 
@@ -107,7 +112,7 @@ mod tests {
         }
         let q = horn_rotation(s);
         assert!(q.dot(r).abs() > 1.0 - 1e-12, "{q:?} vs {r:?}");
-        assert_eq!(horn_rotation([[0.0; 3]; 3]).length(), 1.0);
+        assert_eq!(horn_rotation([[0.0; 3]; 3]), DQuat::IDENTITY);
     }
 
     #[test]
