@@ -91,6 +91,15 @@ impl EvalSequence {
         self.poses.len()
     }
 
+    /// Keeps only the first `frames` frames (every per-frame field alike).
+    pub fn truncate(&mut self, frames: usize) {
+        self.poses.truncate(frames);
+        self.joints.truncate(frames);
+        self.rotations.truncate(frames);
+        self.sensors.truncate(frames);
+        self.contact.truncate(frames);
+    }
+
     /// Timestamp of frame `k`, µs.
     pub fn time_us(&self, k: usize) -> u64 {
         (k as f64 * 1e6 / f64::from(self.fps)).round() as u64

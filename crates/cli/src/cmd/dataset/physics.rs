@@ -659,12 +659,7 @@ fn pipeline_sequence(
         fps,
     )?;
     if let Some(m) = opts.max_frames {
-        let m = m.max(4);
-        eseq.poses.truncate(m);
-        eseq.joints.truncate(m);
-        eseq.rotations.truncate(m);
-        eseq.sensors.truncate(m);
-        eseq.contact.truncate(m);
+        eseq.truncate(m.max(4));
     }
     let frames = eseq.frames();
     let run = RunOptions {
@@ -993,11 +988,7 @@ mod tests {
             index.fps,
         )
         .unwrap();
-        eseq.poses.truncate(90);
-        eseq.joints.truncate(90);
-        eseq.rotations.truncate(90);
-        eseq.sensors.truncate(90);
-        eseq.contact.truncate(90);
+        eseq.truncate(90);
         let run = simucap_eval::RunOptions {
             models_dir: models.clone(),
             config: simucap_pipeline::Config::Old,
